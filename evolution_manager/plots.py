@@ -337,7 +337,7 @@ def plot_species(stats: Any, path: str | os.PathLike, title: str | None = None) 
         for s in sorted(order, key=lambda s: -total[s])[:15]:
             k = idx[s]
             j = int(np.argmax(Y[k]))
-            if Y[k, j] < 0.05 * top:
+            if Y[k, j] < 0.03 * top:
                 continue
             yc = cum[k, j] - Y[k, j] / 2
             ax.text(gens[j], yc, s, ha="center", va="center", fontsize=7, color="black",
@@ -346,12 +346,16 @@ def plot_species(stats: Any, path: str | os.PathLike, title: str | None = None) 
                 transform=ax.transAxes, va="top", fontsize=8)
 
     counts = [len([v for v in r["species_sizes"].values() if v > 0]) for r in rows]
-    ax2.plot(gens, counts, color="#333333", lw=1.8, drawstyle="steps-mid", label="species")
+    ax2.plot(gens, counts, color="#333333", lw=1.8, drawstyle="steps-mid", label="species",
+             marker="o" if len(gens) == 1 else None)
     ax2.set_ylabel("species")
     ax2.set_xlabel("generation")
     ax2.set_ylim(0, max(counts + [1]) * 1.2)
     ax2.yaxis.set_major_locator(MaxNLocator(integer=True, nbins=4))
-    ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if len(gens) == 1:
+        ax2.set_xticks(gens)
+    else:
+        ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax2.grid(True, alpha=0.3)
     thr = _series(rows, "compatibility_threshold")
     if thr:

@@ -77,13 +77,36 @@ def load_genome_data(genome: Any) -> dict:
         data, source = genome, "genome"
     elif callable(getattr(genome, "to_dict", None)):
         data, source = genome.to_dict(), f"{type(genome).__name__}.to_dict()"
+    elif all(hasattr(genome, a) for a in ("num_inputs", "num_outputs", "nodes", "connections")):
+        data, source = _genome_object_to_dict(genome), type(genome).__name__
     else:
         raise NetworkDrawError(
-            f"genome must be a dict, an object with to_dict() or a JSON file path, "
-            f"got {type(genome).__name__}")
+            f"genome must be a dict, an object with to_dict() (or a neat_brain Genome) or a "
+            f"JSON file path, got {type(genome).__name__}")
     if not isinstance(data, Mapping):
         raise NetworkDrawError(f"{source}: genome must be a JSON object, got {type(data).__name__}")
     return dict(data)
+
+
+def _genome_object_to_dict(g: Any) -> dict:
+    """Duck-typed neat_brain.genome.Genome (nodes/connections dicts of gene objects)."""
+    def values(x):
+        return list(x.values()) if isinstance(x, Mapping) else list(x)
+    try:
+        data = {
+            "format": "neat-genome", "key": getattr(g, "key", None),
+            "fitness": getattr(g, "fitness", None),
+            "num_inputs": g.num_inputs, "num_outputs": g.num_outputs,
+            "nodes": [{"id": n.id, "type": n.type} for n in values(g.nodes)],
+            "connections": [{"innovation": c.innovation, "in": c.in_node, "out": c.out_node,
+                             "weight": c.weight, "enabled": c.enabled}
+                            for c in values(g.connections)],
+        }
+    except AttributeError as exc:
+        raise NetworkDrawError(f"{type(g).__name__}: not a genome object ({exc})") from exc
+    if isinstance(getattr(g, "metadata", None), Mapping):
+        data["metadata"] = dict(g.metadata)
+    return data
 
 
 def _int_field(data: Mapping, key: str, source: str, minimum: int) -> int:
@@ -365,8 +388,8 @@ def draw_network(genome: Any, path: str | os.PathLike, input_names: Sequence[str
     for c in cols:
         cols[c].sort()
     r = 0.13                      # node radius
-    row = 0.42                    # min vertical spacing
     tallest = max([n_in + 1, n_out] + [len(v) for v in cols.values()])
+    row = 0.42 if tallest <= 30 else 0.32   # min vertical spacing
     graph_h = max(3.0, (tallest - 1) * row)
     n_cols = lay.num_columns
     if n_cols == 2:
@@ -539,6 +562,7 @@ def draw_network(genome: Any, path: str | os.PathLike, input_names: Sequence[str
     out = Path(path)
     if out.parent and not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
+    dpi = min(dpi, max(40, int(math.sqrt(60e6 / (W * H)))))  # keep huge networks < ~60 Mpx
     fig.savefig(out, format="png", dpi=dpi, facecolor="white")
     return out
 

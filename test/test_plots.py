@@ -176,6 +176,15 @@ def test_draw_network_accepts_path_and_to_dict(tmp_path):
             return g
 
     assert_png(draw_network(p, tmp_path / "a.png"))
+    try:  # the project's Genome class, when present (drawn duck-typed, no import in draw.py)
+        from neat_brain.genome import genome_from_dict
+    except ImportError:
+        genome_from_dict = None
+    if genome_from_dict is not None:
+        real = genome_from_dict(g)
+        lay_real, lay_dict = network_layout(real), network_layout(g)
+        assert lay_real.column == lay_dict.column
+        assert_png(draw_network(real, tmp_path / "real.png"))
     assert_png(draw_network(FakeGenome(), tmp_path / "sub" / "b.png"))
     # CLI
     assert draw.main([str(p), "--out", str(tmp_path / "cli.png"), "--show-disabled"]) == 0
@@ -206,7 +215,7 @@ def test_draw_network_rejects_bad_arguments(tmp_path):
     bad.write_text("{not json")
     with pytest.raises(NetworkDrawError, match="not valid JSON"):
         draw_network(bad, tmp_path / "x.png")
-    with pytest.raises(NetworkDrawError, match="dict, an object with to_dict"):
+    with pytest.raises(NetworkDrawError, match="must be a dict, an object with to_dict"):
         draw_network(42, tmp_path / "x.png")
     with pytest.raises(NetworkDrawError, match="output_names has 2 names"):
         draw_network(rich_genome(), tmp_path / "x.png", output_names=["a", "b"])
