@@ -1,0 +1,262 @@
+"""ROS 2 node `sim`: the PyBullet skeleton and its muscles on the graph.
+
+Thin wrapper over :class:`biped_sim.episode.EpisodeRunner`: the runner owns the
+physics, the muscle PID, the sensors and the termination rules; this node only
+moves its inputs and outputs over topics (names, types and QoS from
+msg_config) and maps its config sections onto ROS parameters.
+
+Modes
+- ``lockstep`` (default): one control step per target message.  The sim
+  publishes the observation of step k on ``biped/foot_contacts`` tagged
+  ``lockstep:<episode>:<k>`` and applies only a target message carrying that
+  exact tag; stale, duplicated, untagged or stray messages are dropped (and
+  counted).  While it waits it re-sends the pending observation every
+  ``resend_period_s``, so discovery delays and a restarted brain cannot stall it.
+- ``realtime``: a timer steps the physics at the control rate with the latest
+  well-formed targets (the standing pose until the first arrives).
+"""
+
+from __future__ import annotations
+
+import secrets
+import sys
+
+import numpy as np
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PointStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
+from biped_sim.episode import EpisodeRunner
+from msg_config import ros as ros_contract
+from msg_config.config import ConfigError
+from msg_config.interface import JOINT_NAMES, NUM_JOINTS
+
+SECTIONS = (("sim", SimConfig), ("episode", EpisodeConfig), ("inputs", InputsConfig))
+
+
+def build_runner(sections: dict) -> EpisodeRunner:
+    return EpisodeRunner(sim=sections["sim"], episode=sections["episode"], inputs=sections["inputs"])
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("sim", **kwargs)
+        self._declare_parameters()
+        self.sections = self._read_sections()
+        self.runner = build_runner(self.sections)
+        self._rebuild_pending = False
+        self.mode = self.get_parameter("mode").value
+        self.telemetry_every = int(self.get_parameter("telemetry_every").value)
+        self.auto_reset = bool(self.get_parameter("auto_reset").value)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.episode_id = ""
+        self.episode_counter = 0
+        self.nonce = secrets.token_hex(3)  # stale tags from an earlier sim process never match
+        self.pending_obs = None
+        self.active = False
+        self.dropped_messages = 0
+        self.last_targets = None
+
+        self._make_interfaces()
+        period = 1.0 / self.sections["sim"].control_hz
+        if self.mode == "realtime":
+            self.create_timer(period, self._realtime_tick)
+        self.create_timer(float(self.get_parameter("resend_period_s").value), self._resend_pending)
+        if self.get_parameter("autostart").value:
+            self.start_episode()
+        self.get_logger().info(
+            f"sim ready: mode={self.mode}, {self.sections['sim'].physics_hz:g} Hz physics, "
+            f"{self.sections['sim'].control_hz:g} Hz control, max_steps={self.sections['episode'].max_steps}")
+
+    # ------------------------------------------------------------------ set-up
+
+    def _declare_parameters(self) -> None:
+        self.declare_parameter("mode", "lockstep", ParameterDescriptor(
+            description="lockstep: one control step per tagged target message (deterministic); "
+                        "realtime: free-running at the control rate with the latest targets",
+            additional_constraints="lockstep or realtime", read_only=True))
+        self.declare_parameter("telemetry_every", 1, ParameterDescriptor(
+            description="publish joint_states, feet_x, center_of_mass and /clock every N control "
+                        "steps (0: only at episode end)"))
+        self.declare_parameter("auto_reset", False, ParameterDescriptor(
+            description="start a new episode as soon as one ends (for watching a brain)"))
+        self.declare_parameter("autostart", True, ParameterDescriptor(
+            description="start the first episode at start-up", read_only=True))
+        self.declare_parameter("resend_period_s", 0.5, ParameterDescriptor(
+            description="lockstep: re-send the pending observation this often while waiting",
+            read_only=True))
+        self.declare_parameter("frame_id", "world", ParameterDescriptor(
+            description="frame of center_of_mass"))
+        for prefix, cls in SECTIONS:
+            ros_contract.declare_section(self, cls, prefix)
+
+    def _read_sections(self, overrides: dict | None = None) -> dict:
+        values = {}
+        for prefix, cls in SECTIONS:
+            values.update(ros_contract.section_values(self, cls, prefix))
+        values.update(overrides or {})
+        return {prefix: ros_contract.section_from_parameters(cls, prefix, values)
+                for prefix, cls in SECTIONS}
+
+    def _make_interfaces(self) -> None:
+        def pub(key):
+            msg_type, name, qos = ros_contract.topic(key)
+            return self.create_publisher(msg_type, name, qos)
+        self.pub_inputs = pub("foot_contacts")
+        self.pub_joints = pub("joint_states")
+        self.pub_feet = pub("feet_x")
+        self.pub_com = pub("center_of_mass")
+        self.pub_episode = pub("episode")
+        self.pub_clock = pub("clock")
+        msg_type, name, qos = ros_contract.topic("target_angles")
+        self.create_subscription(msg_type, name, self._on_targets, qos)
+        srv_type, srv_name = ros_contract.service("reset")
+        self.create_service(srv_type, srv_name, self._on_reset)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        overrides = {p.name: p.value for p in params}
+        scalar = {"telemetry_every": int, "auto_reset": bool, "frame_id": str}
+        try:
+            for name, cast in scalar.items():
+                if name in overrides and not isinstance(overrides[name], cast):
+                    raise ConfigError("ROS parameters", name, cast.__name__, overrides[name])
+            if overrides.get("telemetry_every", 0) < 0:
+                raise ConfigError("ROS parameters", "telemetry_every", "an integer >= 0",
+                                  overrides["telemetry_every"])
+            sections = self._read_sections(overrides)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.telemetry_every = int(overrides.get("telemetry_every", self.telemetry_every))
+        self.auto_reset = bool(overrides.get("auto_reset", self.auto_reset))
+        if sections != self.sections:
+            # The world is rebuilt at the next reset, never in the middle of an episode.
+            self.sections = sections
+            self._rebuild_pending = True
+        return SetParametersResult(successful=True)
+
+    # ----------------------------------------------------------------- episodes
+
+    def start_episode(self) -> str:
+        if self._rebuild_pending:
+            self.runner.close() if hasattr(self.runner, "close") else None
+            self.runner = build_runner(self.sections)
+            self._rebuild_pending = False
+        self.episode_counter += 1
+        self.episode_id = f"{self.nonce}-{self.episode_counter}"
+        obs = self.runner.reset()
+        self.active = True
+        self.last_targets = None
+        self._publish_telemetry(obs)
+        self._publish_observation(obs)
+        return self.episode_id
+
+    def _on_reset(self, _request, response):
+        response.message = self.start_episode()
+        response.success = True
+        return response
+
+    def _on_targets(self, msg) -> None:
+        tag = ros_contract.array_tag(msg)
+        if self.mode == "lockstep":
+            if not self.active or self.pending_obs is None or tag != (self.episode_id, self.pending_obs.step):
+                self.dropped_messages += 1
+                return
+        problem = ros_contract.check_array(msg, NUM_JOINTS)
+        if problem:
+            self.get_logger().warning(f"ignoring malformed target_angles: {problem}",
+                                      throttle_duration_sec=2.0)
+            return
+        targets = np.asarray(msg.data, dtype=np.float64)
+        if self.mode == "lockstep":
+            self._advance(targets)
+        else:
+            self.last_targets = targets
+
+    def _realtime_tick(self) -> None:
+        if not self.active:
+            return
+        targets = self.last_targets
+        if targets is None:
+            targets = self.runner.standing_pose
+        self._advance(targets)
+
+    def _advance(self, targets: np.ndarray) -> None:
+        obs = self.runner.step(targets)
+        if self.telemetry_every and obs.step % self.telemetry_every == 0:
+            self._publish_telemetry(obs)
+        if self.runner.done:
+            self._finish(obs)
+        else:
+            self._publish_observation(obs)
+
+    def _finish(self, obs) -> None:
+        self.active = False
+        self.pending_obs = None
+        self._publish_telemetry(obs)
+        summary = {"episode_id": self.episode_id, **self.runner.result().to_dict(),
+                   "dropped_messages": self.dropped_messages}
+        self.pub_episode.publish(ros_contract.episode_status(summary))
+        if self.auto_reset:
+            self.start_episode()
+
+    def _resend_pending(self) -> None:
+        if self.mode == "lockstep" and self.active and self.pending_obs is not None:
+            self._publish_observation(self.pending_obs)
+
+    # ---------------------------------------------------------------- publishing
+
+    def _publish_observation(self, obs) -> None:
+        self.pending_obs = obs
+        self.pub_inputs.publish(ros_contract.lockstep_array(obs.inputs, self.episode_id, obs.step))
+
+    def _publish_telemetry(self, obs) -> None:
+        stamp = _sim_stamp(obs.time)
+        clock = Clock()
+        clock.clock = stamp
+        self.pub_clock.publish(clock)
+        joints = JointState()
+        joints.header.stamp = stamp
+        joints.name = list(JOINT_NAMES)
+        joints.position = [float(v) for v in obs.joint_angles]
+        joints.velocity = [float(v) for v in obs.joint_velocities]
+        joints.effort = [float(v) for v in obs.joint_torques]
+        self.pub_joints.publish(joints)
+        self.pub_feet.publish(ros_contract.tagged_array(obs.feet_x, "feet_x"))
+        com = PointStamped()
+        com.header.stamp = stamp
+        com.header.frame_id = self.get_parameter("frame_id").value
+        com.point.x, com.point.y, com.point.z = (float(v) for v in obs.com)
+        self.pub_com.publish(com)
+
+
+def _sim_stamp(seconds: float) -> Time:
+    nanoseconds = int(round(seconds * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

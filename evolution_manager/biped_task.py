@@ -1,0 +1,119 @@
+"""The biped as a NEAT task: genome -> controller -> episode -> fitness (no ROS).
+
+Both backends go through here: the in-process one runs the episode itself;
+the graph one sends :func:`genome_payload` to a brain node and scores the
+sim's episode summary with :func:`score_summary`.  Sharing these functions is
+what makes the two backends bit-identical.
+"""
+
+from __future__ import annotations
+
+import os
+
+from biped_sim.episode import EpisodeRunner
+from evolution_manager.evaluators import EvalResult, ProcessPoolEvaluator, SerialEvaluator
+from msg_config.interface import JOINT_NAMES
+from neat_brain.controller import BrainController, OutputMap
+from neat_brain.genome import Genome, genome_from_dict, genome_to_dict
+
+
+def make_runner(config) -> EpisodeRunner:
+    return EpisodeRunner(sim=config.sim, episode=config.episode, inputs=config.inputs)
+
+
+def output_map_for(config, runner_or_limits) -> OutputMap:
+    lower, upper = (runner_or_limits.joint_lower, runner_or_limits.joint_upper) \
+        if hasattr(runner_or_limits, "joint_lower") else runner_or_limits
+    return OutputMap.from_limits(lower, upper, mode=config.brain.output_map,
+                                 margin=config.brain.output_margin)
+
+
+def genome_payload(genome: Genome, config, limits=None) -> dict:
+    """The genome as the brain receives it: JSON data with the resolved output map.
+
+    Carrying the map inside the genome makes a champion file self-contained
+    (deployment needs no run config) and guarantees that the brain node and
+    the in-process controller use exactly the same floats.
+    """
+    data = genome_to_dict(genome)
+    if genome.output_map is None:
+        data["output_map"] = output_map_for(config, limits or _default_limits(config)).to_dict()
+    metadata = dict(data.get("metadata") or {})
+    metadata.setdefault("input_names", list(config.inputs.names()))
+    metadata.setdefault("output_names", list(JOINT_NAMES))
+    data["metadata"] = metadata
+    return data
+
+
+_LIMITS_CACHE: dict = {}
+
+
+def _default_limits(config):
+    key = (config.sim.model_file, config.sim.stature, config.sim.body_mass)
+    if key not in _LIMITS_CACHE:
+        from biped_sim.model import load_model
+        model = load_model(config.sim.model_file, stature=config.sim.stature,
+                           body_mass=config.sim.body_mass)
+        _LIMITS_CACHE[key] = (model.joint_lower, model.joint_upper)
+    return _LIMITS_CACHE[key]
+
+
+def controller_for(genome: Genome, config, limits=None) -> BrainController:
+    deployed = genome_from_dict(genome_payload(genome, config, limits), source="payload")
+    return BrainController(deployed, OutputMap.from_dict(deployed.output_map))
+
+
+def paper_fitness(left_x: float, right_x: float, eps: float) -> float:
+    """f = max(max(L_x, R_x), eps) (the paper's Figure 3)."""
+    return max(max(float(left_x), float(right_x)), float(eps))
+
+
+def score_summary(summary: dict, config) -> float:
+    """Fitness of an episode from what the sim reports (graph backend)."""
+    return paper_fitness(summary["left_x"], summary["right_x"], config.episode.fitness_eps)
+
+
+def run_episode(runner: EpisodeRunner, genome: Genome, config) -> EvalResult:
+    controller = controller_for(genome, config, (runner.joint_lower, runner.joint_upper))
+    result = runner.run(controller)
+    summary = result.to_dict()
+    return EvalResult(fitness=score_summary(summary, config), info=summary)
+
+
+# ----------------------------------------------------- process-pool plumbing
+
+_WORKER: dict = {}
+
+
+def init_worker(config_data: dict) -> None:
+    """Pool initializer: build the world once per process (reset is cheap)."""
+    from evolution_manager.run_config import run_config_from_dict
+    config = run_config_from_dict(config_data, source="worker config")
+    _WORKER["config"] = config
+    _WORKER["runner"] = make_runner(config)
+
+
+def evaluate_in_worker(genome: Genome) -> EvalResult:
+    return run_episode(_WORKER["runner"], genome, _WORKER["config"])
+
+
+class InProcessEvaluator:
+    """The same episodes as the graph backend, without ROS: a process pool."""
+
+    def __init__(self, config, workers: int = 0):
+        self.workers = workers or os.cpu_count() or 1
+        data = config.to_dict()
+        if self.workers == 1:
+            init_worker(data)
+            self._inner = SerialEvaluator(evaluate_in_worker)
+        else:
+            self._inner = ProcessPoolEvaluator(evaluate_in_worker, self.workers,
+                                               initializer=init_worker, initargs=(data,))
+
+    def evaluate(self, genomes):
+        return self._inner.evaluate(genomes)
+
+    def close(self) -> None:
+        close = getattr(self._inner, "close", None)
+        if close:
+            close()

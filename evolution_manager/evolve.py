@@ -1,0 +1,236 @@
+"""`evolve`: evolve biped walkers with NEAT, through the ROS node graph by default.
+
+    ros2 run evolution_manager evolve                      # quick preset, W local worker pairs
+    python -m evolution_manager.evolve --config paper_exp1 --workers 2
+    python -m evolution_manager.evolve --resume runs/quick-seed1-...
+    python -m evolution_manager.evolve --backend inprocess # same episodes, no ROS
+
+It also runs as the ROS node `evolution_manager`: every RunConfig key is a
+parameter (``--ros-args -p run.generations:=20`` or ``--params-file``); the
+order of precedence is preset YAML < ROS parameters < command-line flags.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, load_run_config, override,
+                                          run_config_from_dict, save_run_config)
+from evolution_manager.run_dir import RunDirectory
+from msg_config.config import ConfigError
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="evolve", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--config", default=None,
+                        help=f"preset name or YAML path (default: {DEFAULT_PRESET})")
+    parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint")
+    parser.add_argument("--generations", type=int, help="total generations of the run")
+    parser.add_argument("--population", type=int, help="population size")
+    parser.add_argument("--workers", type=int, help="parallel worker pairs (default: core count)")
+    parser.add_argument("--seed", type=int, help="random seed")
+    parser.add_argument("--max-steps", type=int, help="control steps per episode")
+    parser.add_argument("--backend", choices=("graph", "inprocess"), help="where episodes run")
+    parser.add_argument("--external-workers", nargs="?", const="", metavar="NS[,NS...]",
+                        help="use sim/brain pairs already running on this ROS domain "
+                             "(all that are found, or the listed namespaces)")
+    parser.add_argument("--output-dir", help="parent folder of run directories (default: runs)")
+    parser.add_argument("--name", help="run directory name")
+    parser.add_argument("--no-render", action="store_true", help="skip the champion's pictures")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    return parser.parse_args(argv)
+
+
+def cli_overrides(args: argparse.Namespace) -> dict:
+    pairs = {"run.generations": args.generations, "neat.population_size": args.population,
+             "run.workers": args.workers, "seed": args.seed, "episode.max_steps": args.max_steps,
+             "run.backend": args.backend, "run.output_dir": args.output_dir, "run.name": args.name}
+    if args.no_render:
+        pairs["run.render"] = False
+    return {k: v for k, v in pairs.items() if v is not None}
+
+
+def resolve_config(args, ros_values: dict | None = None) -> RunConfig:
+    if args.resume:
+        config = load_run_config(Path(args.resume) / "config.yaml")
+    else:
+        config = load_run_config(args.config or DEFAULT_PRESET)
+    if ros_values:
+        config = override(config, **ros_values)
+    return override(config, **cli_overrides(args))
+
+
+# ------------------------------------------------------------------- progress
+
+def progress_line(stats: dict, generations: int, started: float, first_generation: int) -> str:
+    gen = stats["generation"]
+    done = gen - first_generation + 1
+    elapsed = time.monotonic() - started
+    eta = elapsed / done * (generations - gen - 1) if done else 0.0
+    rate = stats["evaluations"] / stats["eval_time"] if stats.get("eval_time") else 0.0
+    return (f"gen {gen + 1:>4}/{generations}  best {stats['best_fitness']:8.3f} m  "
+            f"mean {stats['mean_fitness']:7.3f}  species {stats['num_species']:>3}  "
+            f"{rate:6.1f} evals/s  {_reason_summary(stats)}  ETA {_clock(eta)}")
+
+
+def _reason_summary(stats: dict) -> str:
+    reasons = stats.get("termination_reasons") or {}
+    if not reasons:
+        return ""
+    top = sorted(reasons.items(), key=lambda kv: -kv[1])[:2]
+    return "ends: " + ", ".join(f"{k} {v}" for k, v in top)
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(max(0, seconds))
+    return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
+
+
+# ------------------------------------------------------------------ evaluators
+
+class GraphBackend:
+    """rclpy, the manager node, W spawned (or external) worker pairs, the evaluator."""
+
+    def __init__(self, config: RunConfig, external: str | None, log_dir: Path, say):
+        import rclpy
+        from evolution_manager.graph_evaluator import GraphEvaluator, discover_worker_namespaces
+        from evolution_manager.workers import WorkerPair
+        self.rclpy = rclpy
+        if not rclpy.ok():
+            rclpy.init(args=None)
+        # The manager node shows the run's effective settings as read-only parameters.
+        self.node = rclpy.create_node("evolution_manager", use_global_arguments=False)
+        declare_run_parameters(self.node, config)
+        self.pairs: list = []
+        if external is not None:
+            wanted = [ns if ns.startswith("/") else f"/{ns}" for ns in external.split(",") if ns]
+            namespaces = discover_worker_namespaces(self.node, config.graph.startup_timeout_s, wanted)
+            if not namespaces:
+                raise RuntimeError("no external sim/brain pairs found on this ROS domain "
+                                   f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')})")
+            say(f"[evolve] using {len(namespaces)} external worker pair(s): {', '.join(namespaces)}")
+        else:
+            count = config.run.workers or os.cpu_count() or 1
+            namespaces = [f"/{config.graph.namespace_prefix}{k}" for k in range(count)]
+            self.pairs = [WorkerPair(ns, log_dir=log_dir) for ns in namespaces]
+            for pair in self.pairs:
+                pair.start()
+            say(f"[evolve] started {count} worker pair(s) (sim + brain) in {', '.join(namespaces)}")
+        self.evaluator = GraphEvaluator(self.node, config, namespaces, self.pairs, log=say)
+
+    def evaluate(self, genomes):
+        return self.evaluator.evaluate(genomes)
+
+    def close(self) -> None:
+        from evolution_manager.workers import stop_all
+        stop_all(self.pairs)
+        self.evaluator.close()
+        self.node.destroy_node()
+        if self.rclpy.ok():
+            self.rclpy.shutdown()
+
+
+def declare_run_parameters(node, config: RunConfig) -> None:
+    from rcl_interfaces.msg import ParameterDescriptor
+    from msg_config import ros as ros_contract
+    effective = ros_contract.section_to_parameters(config, "")
+    for name, _default, descriptor in ros_contract.section_parameters(RunConfig, ""):
+        value = effective.get(name)
+        if value == "" and descriptor.dynamic_typing or value == []:
+            continue  # unset optional / empty list: nothing to show
+        descriptor = ParameterDescriptor(name=name, description=descriptor.description,
+                                         read_only=True, dynamic_typing=True)
+        node.declare_parameter(name, value, descriptor)
+
+
+def make_backend(config: RunConfig, args, run: RunDirectory, say):
+    if config.run.backend == "inprocess":
+        from evolution_manager.biped_task import InProcessEvaluator
+        say(f"[evolve] in-process backend, {config.run.workers or os.cpu_count()} process(es)")
+        return InProcessEvaluator(config, config.run.workers)
+    return GraphBackend(config, args.external_workers, run.path / "logs", say)
+
+
+# ------------------------------------------------------------------------ main
+
+def evolve(config: RunConfig, args, say=print) -> RunDirectory:
+    from evolution_manager.population import Population
+    if args.resume:
+        run = RunDirectory.open(args.resume)
+        population = Population.load_checkpoint(run.latest_checkpoint())
+        run.truncate_stats(population.generation)
+        save_run_config(config, run.path / "config.yaml")
+        say(f"[evolve] resuming {run.path} at generation {population.generation + 1}")
+    else:
+        run = RunDirectory.create(config, args.config or DEFAULT_PRESET)
+        num_inputs = len(config.inputs.names())
+        population = Population(config.neat, num_inputs, 11, config.seed)
+        say(f"[evolve] run directory {run.path}")
+    say(f"[evolve] population {config.neat.population_size}, {config.run.generations} generations, "
+        f"episodes of up to {config.episode.max_steps} steps, seed {config.seed}")
+    backend = make_backend(config, args, run, say)
+    started, first = time.monotonic(), population.generation
+    try:
+        while population.generation < config.run.generations:
+            stats = population.run_generation(backend)
+            run.record_generation(population, stats, config)
+            if (stats["generation"] + 1) % config.run.checkpoint_every == 0 \
+                    or population.generation >= config.run.generations:
+                run.save_checkpoint(population)
+            if not args.quiet:
+                say(progress_line(stats, config.run.generations, started, first))
+            threshold = config.run.fitness_threshold
+            if threshold is not None and stats["best_fitness"] >= threshold:
+                run.save_checkpoint(population)
+                say(f"[evolve] fitness threshold {threshold} reached")
+                break
+    finally:
+        backend.close()
+    run.finish(population, config, say)
+    return run
+
+
+def _sigterm_as_interrupt(_signum, _frame):
+    raise KeyboardInterrupt
+
+
+def ros_parameter_values(argv: list[str]) -> dict:
+    """RunConfig keys given as ROS parameters (-p / --params-file) of the manager node."""
+    if "--ros-args" not in argv:
+        return {}
+    import rclpy
+    rclpy.init(args=argv)
+    node = rclpy.create_node("evolution_manager",
+                             automatically_declare_parameters_from_overrides=True)
+    try:
+        return {name: (list(p.value) if isinstance(p.value, (list, tuple)) else p.value)
+                for name, p in node.get_parameters_by_prefix("").items() if name != "use_sim_time"}
+    finally:
+        node.destroy_node()
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    cli_argv = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
+    args = parse_args(cli_argv)
+    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+    try:
+        config = resolve_config(args, ros_parameter_values(["evolve", *argv]))
+        evolve(config, args)
+    except ConfigError as exc:
+        print(f"evolve: configuration error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\n[evolve] interrupted: workers stopped; the last complete generation's checkpoint "
+              "is on disk (continue with --resume RUN_DIR)", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

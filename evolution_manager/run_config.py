@@ -1,0 +1,115 @@
+"""The whole configuration of an evolution run: one YAML file, loaded once.
+
+Sections: ``seed``, ``sim`` / ``episode`` / ``inputs`` (biped_sim), ``brain``
+(neat_brain), ``neat`` (the NEAT engine), ``run`` (generations, backend,
+workers, outputs) and ``graph`` (the ROS worker pairs).  A file may leave any
+section or key out: defaults are the paper-faithful settings; the packaged
+``config/*.yaml`` files are the presets (``quick`` for ``make evolve``,
+``paper_exp1``/``paper_exp2`` for the paper's experiments).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import yaml
+
+from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
+from evolution_manager.neat_config import NeatConfig
+from msg_config.config import ConfigError, from_mapping, load_yaml_file, setting, to_mapping
+from neat_brain.brain_config import BrainConfig
+
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
+DEFAULT_PRESET = "quick"
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    generations: int = setting(450, minimum=1, doc="generations to evolve")
+    backend: str = setting("graph", choices=("graph", "inprocess"),
+                           doc="evaluate through the ROS node graph or in-process (process pool)")
+    workers: int = setting(0, minimum=0, doc="parallel evaluators (sim+brain pairs); 0 = core count")
+    checkpoint_every: int = setting(1, minimum=1, doc="write a checkpoint every N generations")
+    output_dir: str = setting("runs", doc="parent folder of run directories")
+    name: str = setting("", doc="run directory name; empty = <preset>-seed<seed>-<timestamp>")
+    render: bool = setting(True, doc="render the champion (walk.png, walk.gif) and plots at the end")
+    render_max_steps: int = setting(1200, minimum=1, doc="at most this many steps are rendered")
+    fitness_threshold: Optional[float] = setting(None, doc="stop early once the best fitness reaches this")
+
+
+@dataclass(frozen=True)
+class GraphSettings:
+    namespace_prefix: str = setting("w", doc="worker pair K lives in namespace /<prefix>K")
+    telemetry_every: int = setting(
+        0, minimum=0, doc="evolution workers publish joint_states/feet_x/com/clock every N steps "
+                          "(0 = only at episode end): telemetry costs DDS time per step")
+    startup_timeout_s: float = setting(60.0, exclusive_minimum=0.0,
+                                       doc="seconds to wait for a worker pair to appear")
+    episode_timeout_s: float = setting(
+        0.0, minimum=0.0, doc="an episode with no progress for this long marks its worker dead "
+                              "(0 = automatic: 5 s + 5 ms per step)")
+    max_attempts: int = setting(5, minimum=1, doc="evaluation attempts per genome before giving up")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    seed: int = setting(1, minimum=0, doc="seeds NEAT; the physics is deterministic")
+    sim: SimConfig = field(default_factory=SimConfig)
+    episode: EpisodeConfig = field(default_factory=EpisodeConfig)
+    inputs: InputsConfig = field(default_factory=InputsConfig)
+    brain: BrainConfig = field(default_factory=BrainConfig)
+    neat: NeatConfig = field(default_factory=NeatConfig)
+    run: RunSettings = field(default_factory=RunSettings)
+    graph: GraphSettings = field(default_factory=GraphSettings)
+
+    def to_dict(self) -> dict:
+        return to_mapping(self)
+
+    def replace(self, **sections) -> "RunConfig":
+        return dataclasses.replace(self, **sections)
+
+
+def preset_path(name_or_path: str | os.PathLike) -> Path:
+    """A preset name ('quick', 'paper_exp1') or a path to a YAML file."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        return path
+    candidate = CONFIG_DIR / f"{name_or_path}.yaml"
+    if not candidate.exists():
+        names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml") if p.stem != "neat_default")
+        raise ConfigError(str(name_or_path), "<file>", f"a YAML path or a preset name ({', '.join(names)})",
+                          "neither")
+    return candidate
+
+
+def load_run_config(name_or_path: str | os.PathLike = DEFAULT_PRESET) -> RunConfig:
+    path = preset_path(name_or_path)
+    return from_mapping(RunConfig, load_yaml_file(path), source=path)
+
+
+def run_config_from_dict(data: dict, source: str = "<dict>") -> RunConfig:
+    return from_mapping(RunConfig, data, source=source)
+
+
+def save_run_config(config: RunConfig, path: str | os.PathLike) -> None:
+    Path(path).write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+
+
+def override(config: RunConfig, **changes) -> RunConfig:
+    """Apply dotted overrides, e.g. override(cfg, **{"run.generations": 5}); re-validated."""
+    data = config.to_dict()
+    for dotted, value in changes.items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            if not isinstance(node.get(part), dict):
+                raise ConfigError("overrides", dotted, "a known RunConfig key", "an unknown key")
+            node = node[part]
+        if leaf not in node:
+            raise ConfigError("overrides", dotted, "a known RunConfig key", "an unknown key")
+        node[leaf] = None if value == "" and node[leaf] is None else value
+    return run_config_from_dict(data, source="command-line overrides")

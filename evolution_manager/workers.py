@@ -1,0 +1,126 @@
+"""Child processes of `evolve`: one sim + brain pair per worker namespace.
+
+No ROS import: the pairs are plain `python -m biped_sim.node` / `python -m
+neat_brain.node` processes with `--ros-args`; what they talk about is the
+graph evaluator's business.  Children die with their parent (PR_SET_PDEATHSIG),
+so even a `kill -9` of `evolve` leaves no orphans.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+PR_SET_PDEATHSIG = 1
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except OSError:
+        pass
+
+
+def child_environment() -> dict:
+    env = dict(os.environ)
+    # The children import this source tree, whatever the caller's working directory.
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(PROJECT_ROOT), env.get("PYTHONPATH", "")) if p)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+def node_command(module: str, namespace: str, parameters: dict | None = None,
+                 extra_ros_args: list[str] | None = None) -> list[str]:
+    cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={namespace}"]
+    for name, value in (parameters or {}).items():
+        cmd += ["-p", f"{name}:={_param_literal(value)}"]
+    cmd += ["--log-level", "warn"] + (extra_ros_args or [])
+    return cmd
+
+
+def write_params_file(path: Path, parameters: dict, node: str = "/**") -> Path:
+    """A ROS 2 params YAML file (flat dotted names nest, the way ROS reads them)."""
+    import yaml
+    nested: dict = {}
+    for name, value in parameters.items():
+        if value is None or value == []:
+            continue  # ROS params files have no null, and [] has no type: keep defaults
+        node_dict = nested
+        *parents, leaf = name.split(".")
+        for part in parents:
+            node_dict = node_dict.setdefault(part, {})
+        node_dict[leaf] = list(value) if isinstance(value, tuple) else value
+    Path(path).write_text(yaml.safe_dump({node: {"ros__parameters": nested}}, sort_keys=False))
+    return Path(path)
+
+
+def _param_literal(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+@dataclass
+class WorkerPair:
+    """The sim and brain processes of one namespace."""
+    namespace: str
+    log_dir: Path | None = None
+    sim_parameters: dict = field(default_factory=dict)
+    processes: list = field(default_factory=list)
+    starts: int = 0
+
+    def start(self) -> None:
+        self.stop()
+        self.starts += 1
+        sim = node_command("biped_sim.node", self.namespace,
+                           {"mode": "lockstep", "autostart": False, **self.sim_parameters})
+        brain = node_command("neat_brain.node", self.namespace)
+        self.processes = [self._spawn(sim, "sim"), self._spawn(brain, "brain")]
+
+    def _spawn(self, cmd: list[str], role: str) -> subprocess.Popen:
+        out = subprocess.DEVNULL
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            name = self.namespace.strip("/").replace("/", "_")
+            out = open(self.log_dir / f"{name}-{role}.log", "ab")
+        # A new session: Ctrl-C in the terminal reaches `evolve` only, which then
+        # stops the children in order instead of racing them.
+        return subprocess.Popen(cmd, env=child_environment(), stdin=subprocess.DEVNULL,
+                                stdout=out, stderr=subprocess.STDOUT,
+                                preexec_fn=_die_with_parent, start_new_session=True)
+
+    @property
+    def pids(self) -> list[int]:
+        return [p.pid for p in self.processes]
+
+    def alive(self) -> bool:
+        return bool(self.processes) and all(p.poll() is None for p in self.processes)
+
+    def stop(self, grace_s: float = 3.0) -> None:
+        for proc in self.processes:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace_s
+        for proc in self.processes:
+            try:
+                proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self.processes = []
+
+
+def stop_all(pairs: list[WorkerPair]) -> None:
+    for pair in pairs:
+        for proc in pair.processes:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+    for pair in pairs:
+        pair.stop()

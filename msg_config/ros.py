@@ -1,0 +1,269 @@
+"""rclpy side of the contract in :mod:`msg_config.interface`.
+
+Nodes get their QoS profiles, message classes, lockstep tagging helpers and the
+mapping between typed config sections and ROS parameters from here, so no
+node spells a topic name, a type or a QoS setting itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+import typing
+from typing import Any, Iterable
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from msg_config.config import ConfigError, from_mapping, to_mapping
+from msg_config.interface import QOS_PROFILES, SERVICES, TOPICS, make_tag, parse_tag
+
+
+def qos(profile_key: str) -> QoSProfile:
+    spec = QOS_PROFILES[profile_key]
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+        reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE),
+    )
+
+
+def interface_class(type_name: str):
+    """'std_msgs/msg/Float64MultiArray' -> the Python class."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def topic(key: str) -> tuple[type, str, QoSProfile]:
+    """(message class, name, QoS) for one of TOPICS."""
+    endpoint = TOPICS[key]
+    return interface_class(endpoint.type), endpoint.name, qos(endpoint.qos)
+
+
+def service(key: str) -> tuple[type, str]:
+    endpoint = SERVICES[key]
+    return interface_class(endpoint.type), endpoint.name
+
+
+# ------------------------------------------------------------------ tagged arrays
+
+def tagged_array(values: Iterable[float], tag: str = "") -> Float64MultiArray:
+    """A Float64MultiArray whose single dimension label carries the lockstep tag."""
+    msg = Float64MultiArray()
+    msg.data = [float(v) for v in values]
+    msg.layout.dim = [MultiArrayDimension(label=tag, size=len(msg.data), stride=len(msg.data))]
+    return msg
+
+
+def array_tag(msg: Float64MultiArray) -> tuple[str, int] | None:
+    """(episode_id, step) carried by a tagged array, or None."""
+    if not msg.layout.dim:
+        return None
+    return parse_tag(msg.layout.dim[0].label)
+
+
+def lockstep_array(values: Iterable[float], episode_id: str, step: int) -> Float64MultiArray:
+    return tagged_array(values, make_tag(episode_id, step))
+
+
+def check_array(msg: Float64MultiArray, expected_length: int) -> str | None:
+    """None if the array is usable, else why not (for the log)."""
+    if len(msg.data) != expected_length:
+        return f"expected {expected_length} values, got {len(msg.data)}"
+    if not all(math.isfinite(v) for v in msg.data):
+        return "values must be finite (got NaN or inf)"
+    return None
+
+
+# ---------------------------------------------------------- episode summary message
+
+def episode_status(summary: dict) -> DiagnosticStatus:
+    """DiagnosticStatus for a finished episode; floats as repr so they round-trip exactly."""
+    status = DiagnosticStatus()
+    status.level = DiagnosticStatus.OK
+    status.name = "biped_episode"
+    status.message = str(summary.get("reason", ""))
+    status.values = [KeyValue(key=str(k), value=repr(v) if isinstance(v, float) else str(v))
+                     for k, v in summary.items()]
+    return status
+
+
+def parse_episode_status(status: DiagnosticStatus) -> dict:
+    """Inverse of :func:`episode_status`: numbers come back as int/float, the rest as str."""
+    out: dict[str, Any] = {}
+    for kv in status.values:
+        out[kv.key] = _parse_scalar(kv.value)
+    return out
+
+
+def _parse_scalar(text: str) -> Any:
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+# ----------------------------------------------------- config sections <-> parameters
+
+def flatten(data: dict, prefix: str = "") -> dict[str, Any]:
+    """{'a': {'b': 1}} -> {'a.b': 1}, the way ROS param files nest names."""
+    flat = {}
+    for key, value in data.items():
+        name = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, dict):
+            flat.update(flatten(value, name))
+        else:
+            flat[name] = value
+    return flat
+
+
+def unflatten(flat: dict[str, Any]) -> dict:
+    nested: dict = {}
+    for name, value in flat.items():
+        node = nested
+        *parents, leaf = name.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return nested
+
+
+_NONE = ""  # ROS parameters have no null: an Optional[str] unset is the empty string
+
+
+def section_parameters(section_cls: type, prefix: str) -> list[tuple[str, Any, ParameterDescriptor]]:
+    """(name, default, descriptor) for every leaf field of a config dataclass."""
+    out = []
+    for name, field, hint, default in _leaf_fields(section_cls, prefix):
+        descriptor = ParameterDescriptor(name=name, description=field.metadata.get("doc", ""))
+        kind = _parameter_type(hint, name)
+        value = _to_parameter_value(default)
+        if default is None:
+            # No null in ROS: an unset optional is declared with dynamic typing and
+            # the empty string, and the empty string reads back as None.
+            descriptor.dynamic_typing = True
+        else:
+            descriptor.type = kind
+            if value == []:
+                # rclpy cannot infer an empty array's type: declare it typed but unset.
+                value = Parameter.Type(kind)
+        _add_range(descriptor, field.metadata, hint)
+        out.append((name, value, descriptor))
+    return out
+
+
+def section_from_parameters(section_cls: type, prefix: str, values: dict[str, Any],
+                            source: str = "ROS parameters"):
+    """Rebuild a config dataclass from flat parameter values (validated, ConfigError)."""
+    data = {}
+    for name, field, hint, _default in _leaf_fields(section_cls, prefix):
+        if name in values and values[name] is not None:  # None: typed but unset, keep the default
+            data[name[len(prefix) + 1:] if prefix else name] = _from_parameter_value(values[name], hint)
+    return from_mapping(section_cls, unflatten(data), source=source, prefix=prefix)
+
+
+def declare_section(node, section_cls: type, prefix: str) -> None:
+    for name, default, descriptor in section_parameters(section_cls, prefix):
+        node.declare_parameter(name, default, descriptor)
+
+
+def section_values(node, section_cls: type, prefix: str) -> dict[str, Any]:
+    """Current values of a declared section's parameters (None: typed but unset)."""
+    from rclpy.exceptions import ParameterUninitializedException
+    values = {}
+    for name, _default, _descriptor in section_parameters(section_cls, prefix):
+        try:
+            values[name] = node.get_parameter(name).value
+        except ParameterUninitializedException:
+            values[name] = None
+    return values
+
+
+def section_to_parameters(section: Any, prefix: str) -> dict[str, Any]:
+    return {k: _to_parameter_value(v) for k, v in flatten(to_mapping(section), prefix).items()}
+
+
+def _leaf_fields(cls: type, prefix: str):
+    hints = typing.get_type_hints(cls)
+    for field in dataclasses.fields(cls):
+        name = f"{prefix}.{field.name}" if prefix else field.name
+        hint = hints[field.name]
+        if dataclasses.is_dataclass(hint):
+            yield from _leaf_fields(hint, name)
+            continue
+        default = field.default
+        if default is dataclasses.MISSING:
+            default = field.default_factory() if field.default_factory is not dataclasses.MISSING else None
+        yield name, field, hint, to_mapping(default)
+
+
+def _strip_optional(hint):
+    args = typing.get_args(hint)
+    if args and type(None) in args:
+        inner = [a for a in args if a is not type(None)]
+        return inner[0] if len(inner) == 1 else hint
+    return hint
+
+
+def _parameter_type(hint, name: str) -> int:
+    hint = _strip_optional(hint)
+    scalar = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+              float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+    if hint in scalar:
+        return scalar[hint]
+    if typing.get_origin(hint) in (list, tuple):
+        item = typing.get_args(hint)[0] if typing.get_args(hint) else float
+        arrays = {bool: ParameterType.PARAMETER_BOOL_ARRAY,
+                  int: ParameterType.PARAMETER_INTEGER_ARRAY,
+                  float: ParameterType.PARAMETER_DOUBLE_ARRAY,
+                  str: ParameterType.PARAMETER_STRING_ARRAY}
+        if item in arrays:
+            return arrays[item]
+    raise ConfigError("ROS parameters", name, "a bool, int, float, str or list of them", str(hint))
+
+
+def _add_range(descriptor: ParameterDescriptor, meta: dict, hint) -> None:
+    low = meta.get("minimum")
+    if low is None:
+        low = meta.get("exclusive_minimum")
+    high = meta.get("maximum")
+    if low is None and high is None:
+        return
+    hint = _strip_optional(hint)
+    if hint is int:
+        descriptor.integer_range = [IntegerRange(
+            from_value=int(low) if low is not None else -(2 ** 62),
+            to_value=int(high) if high is not None else 2 ** 62, step=0)]
+    elif hint is float:
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(low) if low is not None else -1e300,
+            to_value=float(high) if high is not None else 1e300, step=0.0)]
+    if meta.get("choices"):
+        descriptor.additional_constraints = f"one of {list(meta['choices'])}"
+
+
+def _to_parameter_value(value: Any) -> Any:
+    if value is None:
+        return _NONE
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def _from_parameter_value(value: Any, hint) -> Any:
+    optional = type(None) in typing.get_args(hint)
+    if optional and value == _NONE:
+        return None
+    if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+        return list(value)
+    return value

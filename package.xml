@@ -1,0 +1,36 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>biped_neat</name>
+  <version>0.1.0</version>
+  <description>
+    Neuroevolved, muscle-driven 2D biped locomotion as a ROS 2 node graph
+    (Topchyan and Topchyan, CSIT 2013). One ament_python distribution that
+    provides the ROS packages biped_sim (PyBullet sim node), neat_brain (NEAT
+    phenotype node), evolution_manager (evolution node, `evolve`) and
+    msg_config (topics, types, QoS, joint order).
+  </description>
+  <maintainer email="maintainers@biped-neat.invalid">biped_neat maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- pybullet has no rosdep key on every platform: `pip install pybullet` -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
