@@ -1,0 +1,189 @@
+"""Episodes: reset to the standing pose, step with 11 target angles, terminate, score.
+
+Fitness is the paper's: max(max(L_x, R_x), eps), with L_x and R_x the x of the
+left and right foot relative to where they started.  Termination rules (each
+switchable in EpisodeConfig), checked after every control step in this order:
+fall, both_feet_off, feet_behind, then the step budget (max_steps).  Targets are
+checked before the step: NaN/inf/wrong length -> "invalid_targets"; outside the
+joint limits -> "target_out_of_limits" when that rule is on, else clipped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
+from biped_sim.model import SkeletonModel
+from biped_sim.muscles import Muscles
+from biped_sim.skeleton import Skeleton
+from msg_config.interface import BODY_NAMES, FLAG_CONTACT, FLAG_NO_CONTACT, NUM_JOINTS
+
+TERMINATION_REASONS = ("max_steps", "both_feet_off", "feet_behind", "target_out_of_limits",
+                       "fall", "invalid_targets")
+# Targets this close outside a limit still count as inside (float round trips).
+LIMIT_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Sensors after a control step (numpy float64 arrays, JOINT_NAMES / BODY_NAMES order)."""
+    step: int
+    time: float
+    flags: np.ndarray            # (2,) +1 touching the ground, -1 not: left, right foot
+    inputs: np.ndarray           # flags followed by the configured extras (network input)
+    joint_angles: np.ndarray     # (11,) rad
+    joint_velocities: np.ndarray  # (11,) rad/s
+    joint_torques: np.ndarray    # (11,) N m, muscle torques of the last substep
+    body_positions: np.ndarray   # (12, 3) m, centre of mass of each body
+    com: np.ndarray              # (3,) whole-body centre of mass
+    torso_pitch: float           # rad, positive = leaning forward
+    feet_x: np.ndarray           # (2,) L_x, R_x relative to the start (m)
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    fitness: float    # max(max(L_x, R_x), eps)
+    steps: int        # control steps taken
+    reason: str       # one of TERMINATION_REASONS
+    left_x: float     # L_x at the end (m)
+    right_x: float    # R_x at the end (m)
+    distance: float   # centre-of-mass x travelled (m)
+    sim_time: float   # s
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+class EpisodeRunner:
+    """One world and its episodes; reset() restores a saved state (no rebuild)."""
+
+    def __init__(self, sim: SimConfig | None = None, episode: EpisodeConfig | None = None,
+                 inputs: InputsConfig | None = None, model: SkeletonModel | None = None):
+        self.sim = sim or SimConfig()
+        self.episode = episode or EpisodeConfig()
+        self.inputs = inputs or InputsConfig()
+        self.skeleton = Skeleton(self.sim, model)
+        m = self.skeleton.model
+        self.muscles = Muscles(m.kp, m.ki, m.kd, m.strength, self.skeleton.dt, m.integral_limit)
+        self.joint_lower = m.joint_lower.copy()
+        self.joint_upper = m.joint_upper.copy()
+        self.standing_pose = m.standing_pose.copy()
+        self.input_names = self.inputs.names()
+        self.control_dt = 1.0 / self.sim.control_hz
+        self._masses = m.mass / m.mass.sum()
+        self._feet = [BODY_NAMES.index("left_foot"), BODY_NAMES.index("right_foot")]
+        link = self.skeleton.link_of
+        self._foot_links = (link["left_foot"], link["right_foot"])
+        self._fall_links = frozenset(link[b] for b in self.episode.fall.bodies)
+        self._need_velocity = "com_x_velocity" in self.inputs.extra
+        self.reset()
+
+    # ---------------------------------------------------------------- episode API
+    def reset(self) -> Observation:
+        self.skeleton.restore()
+        self.muscles.reset()
+        self.step_count = 0
+        self.done = False
+        self.reason: str | None = None
+        self._airborne = 0
+        self._start_feet_x = None
+        self._start_com_x = None
+        self.observation = self._observe()
+        return self.observation
+
+    def step(self, targets) -> Observation:
+        """One control step toward ``targets`` (11 angles, rad, JOINT_NAMES order)."""
+        if self.done:
+            raise RuntimeError(f"episode is over ({self.reason}); call reset()")
+        targets = self._checked_targets(targets)
+        if targets is None:
+            return self.observation
+        self.skeleton.step(self.muscles, targets)
+        self.step_count += 1
+        self.observation = self._observe()
+        self._check_termination()
+        return self.observation
+
+    def run(self, controller) -> EpisodeResult:
+        """Reset, then ``controller(obs) -> targets`` every step until the episode ends."""
+        obs = self.reset()
+        if callable(getattr(controller, "reset", None)):
+            controller.reset()
+        while not self.done:
+            obs = self.step(controller(obs))
+        return self.result()
+
+    def result(self) -> EpisodeResult:
+        left_x, right_x = (float(v) for v in self.observation.feet_x)
+        return EpisodeResult(
+            fitness=max(max(left_x, right_x), self.episode.fitness_eps),
+            steps=self.step_count, reason=self.reason or "", left_x=left_x, right_x=right_x,
+            distance=float(self.observation.com[0] - self._start_com_x),
+            sim_time=self.step_count * self.control_dt)
+
+    def close(self) -> None:
+        self.skeleton.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ---------------------------------------------------------------- internals
+    def _end(self, reason: str) -> None:
+        self.done, self.reason = True, reason
+
+    def _checked_targets(self, targets) -> np.ndarray | None:
+        """Validated (and, with the limit rule off, clipped) targets, or None if it ended."""
+        try:
+            values = np.asarray(targets, dtype=np.float64)
+        except (TypeError, ValueError):
+            values = None
+        if values is None or values.shape != (NUM_JOINTS,) or not np.isfinite(values).all():
+            self._end("invalid_targets")
+            return None
+        outside = ((values < self.joint_lower - LIMIT_TOLERANCE)
+                   | (values > self.joint_upper + LIMIT_TOLERANCE)).any()
+        if outside and self.episode.target_out_of_limits.enabled:
+            self._end("target_out_of_limits")
+            return None
+        return np.clip(values, self.joint_lower, self.joint_upper)
+
+    def _observe(self) -> Observation:
+        sk = self.skeleton
+        contacts = sk.ground_contact_links()
+        positions, velocities = sk.link_states(self._need_velocity)
+        com = self._masses @ positions
+        if self._start_feet_x is None:
+            self._start_feet_x = positions[self._feet, 0].copy()
+            self._start_com_x = float(com[0])
+        flags = np.array([FLAG_CONTACT if link in contacts else FLAG_NO_CONTACT
+                          for link in self._foot_links])
+        self._fallen = not self._fall_links.isdisjoint(contacts)
+        values = {"torso_pitch": sk.root_q[2], "torso_pitch_velocity": sk.root_qd[2],
+                  "com_height": com[2], "joint_angles": sk.q, "joint_velocities": sk.qd}
+        if self._need_velocity:
+            values["com_x_velocity"] = self._masses @ velocities[:, 0]
+        inputs = np.concatenate([flags] + [np.atleast_1d(values[n]) for n in self.inputs.extra])
+        return Observation(
+            step=self.step_count, time=self.step_count * self.control_dt, flags=flags,
+            inputs=inputs, joint_angles=sk.q, joint_velocities=sk.qd,
+            joint_torques=self.muscles.torque.copy(), body_positions=positions, com=com,
+            torso_pitch=float(sk.root_q[2]), feet_x=positions[self._feet, 0] - self._start_feet_x)
+
+    def _check_termination(self) -> None:
+        rules, obs = self.episode, self.observation
+        self._airborne = self._airborne + 1 if (obs.flags < 0).all() else 0
+        if rules.fall.enabled and self._fallen:
+            self._end("fall")
+        elif rules.both_feet_off.enabled and self._airborne > rules.both_feet_off.grace_steps:
+            self._end("both_feet_off")
+        elif (rules.feet_behind.enabled and self.step_count > rules.feet_behind.warmup_steps
+              and (obs.feet_x < 0).all()):
+            self._end("feet_behind")
+        elif self.step_count >= rules.max_steps:
+            self._end("max_steps")

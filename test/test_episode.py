@@ -1,0 +1,180 @@
+"""Episodes: reset, determinism (in and across processes), termination rules, bad targets."""
+
+import hashlib
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biped_sim.config import (BothFeetOffRule, EpisodeConfig, FeetBehindRule, InputsConfig,
+                              SimConfig)
+from biped_sim.episode import TERMINATION_REASONS, EpisodeRunner
+from biped_sim.render import SineController, StandController
+from msg_config.interface import JOINT_NAMES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def pose(**degrees) -> np.ndarray:
+    """Targets with both sides of each named joint kind set (degrees)."""
+    targets = np.zeros(len(JOINT_NAMES))
+    for i, name in enumerate(JOINT_NAMES):
+        kind = name.split("_", 1)[-1]
+        if kind in degrees:
+            targets[i] = np.radians(degrees[kind])
+    return targets
+
+
+def hold(targets):
+    return lambda obs: targets
+
+
+def fingerprint(runner, controller) -> tuple[str, float]:
+    """sha256 of the whole trajectory (positions, angles, torques) and the fitness."""
+    digest = hashlib.sha256()
+    obs = runner.reset()
+    if hasattr(controller, "reset"):
+        controller.reset()
+    while not runner.done:
+        obs = runner.step(controller(obs))
+        for array in (obs.body_positions, obs.joint_angles, obs.joint_velocities,
+                      obs.joint_torques, obs.inputs):
+            digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest(), runner.result().fitness
+
+
+DETERMINISM_SCRIPT = """
+import json, sys
+sys.path.insert(0, {root!r})
+from biped_sim.config import EpisodeConfig
+from biped_sim.episode import EpisodeRunner
+from biped_sim.render import SineController
+sys.path.insert(0, {test_dir!r})
+from test_episode import fingerprint
+runner = EpisodeRunner(episode=EpisodeConfig(max_steps=400).only_rules())
+digest, fitness = fingerprint(runner, SineController(runner))
+print(json.dumps({{"digest": digest, "fitness": repr(fitness)}}))
+"""
+
+
+@pytest.fixture(scope="module")
+def runner():
+    r = EpisodeRunner(episode=EpisodeConfig(max_steps=400).only_rules())
+    yield r
+    r.close()
+
+
+def test_reset_is_cheap_and_returns_step_zero(runner):
+    runner.run(SineController(runner))
+    start = time.perf_counter()
+    obs = runner.reset()
+    assert time.perf_counter() - start < 0.01
+    assert obs.step == 0 and obs.time == 0.0 and not runner.done and runner.reason is None
+    assert (obs.feet_x == 0).all() and (obs.flags == 1.0).all()
+    assert obs.body_positions.shape == (12, 3) and obs.joint_angles.shape == (11,)
+    assert runner.input_names == ("left_foot", "right_foot")
+
+
+def test_same_controller_twice_in_one_process_is_bit_identical(runner):
+    first = fingerprint(runner, SineController(runner))
+    second = fingerprint(runner, SineController(runner))
+    assert first == second
+
+
+def test_same_controller_in_another_process_is_bit_identical(runner):
+    here = fingerprint(runner, SineController(runner))
+    script = DETERMINISM_SCRIPT.format(root=str(ROOT), test_dir=str(ROOT / "test"))
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    there = json.loads(out.stdout.strip().splitlines()[-1])
+    assert there["digest"] == here[0] and there["fitness"] == repr(here[1])
+
+
+def test_fitness_is_the_papers_formula(runner):
+    result = runner.run(SineController(runner))
+    assert result.fitness == max(max(result.left_x, result.right_x), 1e-6)
+    assert result.steps == 400 and result.reason == "max_steps"
+    assert result.sim_time == pytest.approx(400 / 60)
+    assert set(result.to_dict()) >= {"fitness", "steps", "reason", "left_x", "right_x",
+                                     "distance", "sim_time"}
+
+
+@pytest.mark.parametrize("rule, targets", [
+    ("fall", pose(hip=60)),
+    ("both_feet_off", pose(hip=120, knee=135)),
+    ("feet_behind", pose(hip=60)),
+])
+def test_each_rule_ends_the_episode_with_its_reason(rule, targets):
+    with EpisodeRunner(episode=EpisodeConfig(max_steps=600).only_rules(rule)) as r:
+        result = r.run(hold(targets))
+        assert result.reason == rule and result.steps < 600
+    assert rule in TERMINATION_REASONS
+
+
+def test_both_feet_off_waits_for_its_grace_steps():
+    def steps(grace):
+        episode = EpisodeConfig(max_steps=600, both_feet_off=BothFeetOffRule(grace_steps=grace))
+        with EpisodeRunner(episode=episode.only_rules("both_feet_off")) as r:
+            result = r.run(hold(pose(hip=120, knee=135)))
+            return result.reason, result.steps
+    reason0, steps0 = steps(0)
+    reason3, steps3 = steps(3)
+    assert reason0 == reason3 == "both_feet_off" and steps3 >= steps0 + 3 and steps3 >= 4
+
+
+def test_feet_behind_waits_for_its_warmup():
+    episode = EpisodeConfig(max_steps=600, feet_behind=FeetBehindRule(warmup_steps=100))
+    with EpisodeRunner(episode=episode.only_rules("feet_behind")) as r:
+        result = r.run(hold(pose(hip=60)))
+    assert result.reason == "feet_behind" and result.steps == 101
+
+
+def test_rule_switched_off_does_not_fire():
+    with EpisodeRunner(episode=EpisodeConfig(max_steps=200).only_rules()) as r:
+        assert r.run(hold(pose(hip=60))).reason == "max_steps"
+
+
+def test_target_out_of_limits_ends_or_is_clipped():
+    too_far = pose(knee=150)   # knee limit 135
+    with EpisodeRunner(episode=EpisodeConfig(max_steps=50)) as r:
+        result = r.run(hold(too_far))
+        assert result.reason == "target_out_of_limits" and result.steps == 0
+    with EpisodeRunner(episode=EpisodeConfig(max_steps=50).only_rules()) as r:
+        result = r.run(hold(too_far))
+        assert result.reason == "max_steps"
+        assert r.observation.joint_angles.max() <= r.joint_upper.max() + 0.05
+
+
+@pytest.mark.parametrize("bad", [
+    [float("nan")] * 11, [0.0] * 10 + [float("inf")], [0.0] * 10, [0.0] * 12, None, "stand",
+    [[0.0] * 11],
+])
+def test_invalid_targets_end_the_episode_cleanly(runner, bad):
+    obs = runner.reset()
+    obs = runner.step(runner.standing_pose)
+    after = runner.step(bad)
+    assert runner.done and runner.reason == "invalid_targets" and runner.step_count == 1
+    assert after is obs and np.isfinite(after.body_positions).all()
+    with pytest.raises(RuntimeError):
+        runner.step(runner.standing_pose)
+    assert runner.result().reason == "invalid_targets"
+
+
+def test_max_steps_budget():
+    with EpisodeRunner(episode=EpisodeConfig(max_steps=7)) as r:
+        result = r.run(StandController(r))
+    assert result.reason == "max_steps" and result.steps == 7
+
+
+def test_extra_inputs_follow_the_flags():
+    inputs = InputsConfig(extra=["torso_pitch", "com_x_velocity", "com_height", "joint_angles"])
+    with EpisodeRunner(sim=SimConfig(), inputs=inputs, episode=EpisodeConfig(max_steps=5)) as r:
+        obs = r.step(r.standing_pose)
+        assert len(r.input_names) == len(obs.inputs) == 2 + 3 + 11
+        assert obs.inputs[2] == obs.torso_pitch and obs.inputs[4] == obs.com[2]
+        assert np.array_equal(obs.inputs[5:], obs.joint_angles)
+        assert abs(obs.inputs[3]) < 0.5
