@@ -75,7 +75,7 @@ class GraphEvaluator:
         self.node = node
         self.config = config
         self.log = log
-        self.executor = SingleThreadedExecutor()
+        self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
         self.sim_params = sim_parameters(config)
         for pair in pairs or []:
@@ -243,7 +243,7 @@ class GraphEvaluator:
 def discover_worker_namespaces(node, timeout_s: float, wanted: list[str] | None = None) -> list[str]:
     """Namespaces that hold both a `sim` and a `brain` node (external workers)."""
     deadline = time.monotonic() + timeout_s
-    executor = SingleThreadedExecutor()
+    executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     found: list[str] = []
     try:

@@ -1,0 +1,93 @@
+"""Shared pieces of the node-graph tests: isolated ROS domains, genomes, process checks."""
+
+from __future__ import annotations
+
+import os
+import random
+
+from neat_brain.genome import ConnectionGene, Genome
+
+# Each test module that starts nodes takes its own ROS domain (0-101 are safe on
+# Linux) so parallel test runs and other graphs on this machine never cross-talk.
+_DOMAIN_BASE = 20 + (os.getpid() % 40)
+
+
+def domain_for(offset: int) -> int:
+    return (_DOMAIN_BASE + offset) % 100 + 1
+
+
+def isolate(monkeypatch, offset: int) -> int:
+    domain = domain_for(offset)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return domain
+
+
+def small_weight_genomes(count: int, seed: int = 3, stdev: float = 0.05,
+                         hidden: bool = False) -> list[Genome]:
+    """Minimal fully connected genomes (optionally with a recurrent hidden node)."""
+    rng = random.Random(seed)
+    genomes = []
+    for key in range(count):
+        genome = Genome(key, 2, 11)
+        innovation = 0
+        for source in [*genome.input_ids, genome.bias_id]:
+            for target in genome.output_ids:
+                innovation += 1
+                genome.add_connection(ConnectionGene(innovation, source, target,
+                                                     rng.gauss(0, stdev), True))
+        if hidden:
+            node = genome.first_hidden_id
+            genome.add_hidden_node(node)
+            for source, target in ((0, node), (node, node), (node, genome.output_ids[6])):
+                innovation += 1
+                genome.add_connection(ConnectionGene(innovation, source, target, rng.gauss(0, 1.0), True))
+        genomes.append(genome)
+    return genomes
+
+
+def children_of(pid: int) -> list[int]:
+    """Live descendant processes (for 'no process left behind' checks)."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as handle:
+                fields = handle.read().rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(entry))
+        except OSError:
+            continue
+    return out
+
+
+def standing_genomes(config, count: int, seed: int = 5, stdev: float = 0.004,
+                     hidden: bool = True) -> list[Genome]:
+    """Genomes whose bias links hold the standing pose, with small random input weights.
+
+    They stand, sway and eventually fall or step in varied ways: long enough
+    episodes to exercise the graph, different enough to tell genomes apart.
+    """
+    import math
+
+    import numpy as np
+
+    from evolution_manager.biped_task import make_runner, output_map_for
+    runner = make_runner(config)
+    output_map = output_map_for(config, runner)
+    # Aim a little inside the limits: the standing pose has knees and elbows at 0,
+    # their limit, and any noise there would trip the target-limits rule at once.
+    stand = np.clip(runner.standing_pose, runner.joint_lower + 0.12, runner.joint_upper - 0.12)
+    runner.close()
+    genomes = small_weight_genomes(count, seed=seed, stdev=stdev, hidden=hidden)
+    for genome in genomes:
+        slope = genome.slope
+        for gene in genome.connections.values():
+            if gene.in_node == genome.first_hidden_id:
+                gene.weight *= 0.1  # the recurrent hidden node only nudges one hip
+            if gene.in_node == genome.bias_id:
+                j = gene.out_node - genome.output_ids[0]
+                y = (stand[j] - output_map.lower[j]) / (output_map.upper[j] - output_map.lower[j])
+                gene.weight = math.log(y / (1 - y)) / slope
+    return genomes

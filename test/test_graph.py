@@ -1,0 +1,208 @@
+"""The real node graph: sim and brain processes talking over Fast DDS.
+
+Every test here starts real `biped_sim.node` / `neat_brain.node` processes in an
+isolated ROS domain (ROS_DOMAIN_ID of its own, discovery on localhost only) and
+checks what a user of `ros2 topic echo` and of the evolution would see.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from evolution_manager.biped_task import InProcessEvaluator, genome_payload  # noqa: E402
+from evolution_manager.graph_evaluator import GraphEvaluator  # noqa: E402
+from evolution_manager.run_config import RunConfig, override  # noqa: E402
+from evolution_manager.workers import WorkerPair, stop_all  # noqa: E402
+from msg_config import ros as ros_contract  # noqa: E402
+from msg_config.interface import JOINT_NAMES, TOPICS  # noqa: E402
+from graph_helpers import children_of, domain_for, standing_genomes  # noqa: E402
+
+# Rules 2 and 3 would end these hand-made genomes' episodes in their first steps;
+# with them off, episodes end by a fall or the step budget, at varied steps.
+CONFIG = override(RunConfig(), **{"episode.max_steps": 240, "graph.episode_timeout_s": 20.0,
+                                  "graph.telemetry_every": 1,
+                                  "episode.feet_behind.enabled": False,
+                                  "episode.target_out_of_limits.enabled": False})
+
+
+@pytest.fixture(scope="module")
+def graph():
+    """Two worker pairs and a manager node in a private ROS domain."""
+    with pytest.MonkeyPatch.context() as mp:
+        domain = domain_for(1)
+        mp.setenv("ROS_DOMAIN_ID", str(domain))
+        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain)
+        node = rclpy.create_node("test_manager", context=context)
+        pairs = [WorkerPair("/t0"), WorkerPair("/t1")]
+        for pair in pairs:
+            pair.start()
+        evaluator = GraphEvaluator(node, CONFIG, [p.namespace for p in pairs], pairs,
+                                   log=lambda *_: None)
+        try:
+            yield {"node": node, "pairs": pairs, "evaluator": evaluator, "context": context}
+        finally:
+            stop_all(pairs)
+            node.destroy_node()
+            rclpy.shutdown(context=context)
+    assert not children_of(os.getpid()), "a node process was left behind"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    genomes = standing_genomes(CONFIG, 4)
+    results = InProcessEvaluator(CONFIG, workers=1).evaluate(genomes)
+    return genomes, results
+
+
+def spin_until(graph, predicate, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, "timed out waiting on the graph"
+        graph["evaluator"].executor.spin_once(timeout_sec=0.05)
+
+
+def same(a, b):
+    return (a.fitness == b.fitness and a.info["steps"] == b.info["steps"]
+            and a.info["reason"] == b.info["reason"] and a.info["left_x"] == b.info["left_x"])
+
+
+def test_lockstep_through_the_graph_reproduces_in_process_fitness(graph, reference):
+    genomes, expected = reference
+    assert any(r.info["steps"] > 30 for r in expected), "genomes should survive a while"
+    results = graph["evaluator"].evaluate(genomes)
+    assert all(same(a, b) for a, b in zip(results, expected)), (results, expected)
+    again = graph["evaluator"].evaluate(list(reversed(genomes)))  # other workers, other order
+    assert all(same(a, b) for a, b in zip(again, reversed(expected)))
+
+
+def test_topics_types_and_messages_are_as_documented(graph, reference):
+    node = graph["node"]
+    received = {"joint_states": [], "foot_contacts": [], "feet_x": [], "clock": []}
+    for key in received:
+        msg_type, name, qos = ros_contract.topic(key)
+        full = name if name.startswith("/") else f"/t0/{name}"
+        node.create_subscription(msg_type, full, lambda m, k=key: received[k].append(m), qos)
+    graph["evaluator"].evaluate(reference[0][:2])
+    spin_until(graph, lambda: all(received.values()))
+    names_and_types = dict(node.get_topic_names_and_types())
+    for key, endpoint in TOPICS.items():
+        full = endpoint.name if endpoint.name.startswith("/") else f"/t0/{endpoint.name}"
+        assert names_and_types.get(full) == [endpoint.type], (full, names_and_types.get(full))
+    assert all(list(m.name) == list(JOINT_NAMES) for m in received["joint_states"])
+    assert all(len(m.position) == 11 and len(m.velocity) == 11 for m in received["joint_states"])
+    for msg in received["foot_contacts"]:
+        assert len(msg.data) == 2 and all(v in (1.0, -1.0) for v in msg.data)
+        assert ros_contract.array_tag(msg) is not None
+    assert all(len(m.data) == 2 for m in received["feet_x"])
+
+
+def test_stray_and_malformed_targets_change_nothing(graph, reference):
+    genomes, expected = reference
+    msg_type, name, qos = ros_contract.topic("target_angles")
+    stray = graph["node"].create_publisher(msg_type, f"/t0/{name}", qos)
+    stray1 = graph["node"].create_publisher(msg_type, f"/t1/{name}", qos)
+    bad = [ros_contract.tagged_array([0.3] * 11),                       # untagged, plausible
+           ros_contract.tagged_array([0.0] * 5),                        # wrong length
+           ros_contract.tagged_array([math.nan] * 11),                  # NaN
+           ros_contract.tagged_array([math.inf] + [0.0] * 10),          # inf
+           ros_contract.lockstep_array([1.0] * 11, "someone-else", 3),  # wrong episode
+           ros_contract.lockstep_array([1.0] * 11, "x-1", 10 ** 6)]     # wrong step
+    stop = threading.Event()
+
+    def spam():
+        while not stop.is_set():
+            for msg in bad:
+                stray.publish(msg)
+                stray1.publish(msg)
+            time.sleep(0.002)
+
+    thread = threading.Thread(target=spam, daemon=True)
+    thread.start()
+    try:
+        results = graph["evaluator"].evaluate(genomes)
+    finally:
+        stop.set()
+        thread.join()
+    assert all(same(a, b) for a, b in zip(results, expected))
+    assert all(p.alive() for p in graph["pairs"]), "a node crashed on malformed input"
+
+
+def test_malformed_genome_is_refused_and_the_previous_one_kept(graph, reference, tmp_path):
+    genomes, expected = reference
+    node = graph["node"]
+    client = node.create_client(SetParameters, "/t0/brain/set_parameters")
+    good = json.dumps(genome_payload(genomes[0], CONFIG))
+    broken = json.loads(good)
+    broken["connections"][0]["out"] = 999  # a node that does not exist
+    truncated = good[: len(good) // 2]
+    (tmp_path / "nan.json").write_text(good.replace('"weight": ', '"weight": NaN, "w": ', 1))
+
+    def set_param(name, value):
+        future = client.call_async(SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        spin_until(graph, future.done)
+        return future.result().results[0]
+
+    assert set_param("genome_json", good).successful
+    for name, value in (("genome_json", json.dumps(broken)), ("genome_json", truncated),
+                        ("genome_file", str(tmp_path / "nan.json")),
+                        ("genome_file", str(tmp_path / "missing.json"))):
+        result = set_param(name, value)
+        assert not result.successful and result.reason, (name, result.reason)
+    # The brain still runs genome 0: an episode driven only by reset gives its fitness.
+    reset_type, reset_name = ros_contract.service("reset")
+    reset = node.create_client(reset_type, f"/t0/{reset_name}")
+    summaries = {}
+    msg_type, topic_name, qos = ros_contract.topic("episode")
+    node.create_subscription(msg_type, f"/t0/{topic_name}", lambda m: summaries.update(
+        {ros_contract.parse_episode_status(m)["episode_id"]: ros_contract.parse_episode_status(m)}), qos)
+    future = reset.call_async(reset_type.Request())
+    spin_until(graph, future.done)
+    episode = future.result().message
+    spin_until(graph, lambda: episode in summaries)
+    assert summaries[episode]["fitness"] == expected[0].fitness
+    assert summaries[episode]["steps"] == expected[0].info["steps"]
+
+
+def test_a_killed_sim_is_restarted_and_its_genome_rescored(graph, reference):
+    genomes, expected = reference
+    evaluator = graph["evaluator"]
+    long_config = override(CONFIG, **{"episode.max_steps": 600, "episode.fall.enabled": False,
+                                      "episode.both_feet_off.enabled": False,
+                                      "episode.feet_behind.enabled": False,
+                                      "episode.target_out_of_limits.enabled": False})
+    undisturbed = InProcessEvaluator(long_config, workers=1).evaluate(genomes)
+    original = evaluator.config, evaluator.sim_params
+    try:
+        evaluator.config = long_config
+        evaluator.sim_params = __import__("evolution_manager.graph_evaluator",
+                                          fromlist=["sim_parameters"]).sim_parameters(long_config)
+        for worker in evaluator.workers:          # push the new settings to both pairs
+            evaluator._begin_start(worker, launch=False)
+        victim = graph["pairs"][0].processes[0].pid
+        restarts = evaluator.restarts
+        killer = threading.Timer(0.8, lambda: os.kill(victim, signal.SIGKILL))
+        killer.start()
+        results = evaluator.evaluate(genomes)
+        killer.join()
+        assert evaluator.restarts > restarts, "the kill was not noticed"
+        assert all(same(a, b) for a, b in zip(results, undisturbed))
+    finally:
+        evaluator.config, evaluator.sim_params = original
+        for worker in evaluator.workers:
+            evaluator._begin_start(worker, launch=False)
+    assert all(same(a, b) for a, b in zip(evaluator.evaluate(genomes), expected))
