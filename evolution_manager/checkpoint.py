@@ -1,0 +1,133 @@
+"""Versioned JSON checkpoints of a Population (never pickle).
+
+Everything the next generation depends on is saved: config, genomes (in
+order), species (keys, records, representatives, members), innovation tables,
+the stall record, counters, the best genome and both RNG states.  Floats go
+through ``repr`` in JSON, which round-trips exactly, so a resumed run is
+bit-identical to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+from pathlib import Path
+
+import numpy as np
+
+from evolution_manager.innovation import InnovationTracker
+from evolution_manager.neat_config import NeatConfig
+from evolution_manager.reproduction import StallRecord
+from evolution_manager.species import Species, SpeciesSet
+from neat_brain.genome import (GenomeFormatError, genome_from_dict, genome_to_dict, parse_json,
+                               write_text_atomic)
+
+CHECKPOINT_FORMAT = "neat-checkpoint"
+CHECKPOINT_VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is unreadable, of an unknown version or inconsistent."""
+
+
+def _finite_or_none(value: float):
+    return value if math.isfinite(value) else None
+
+
+def _or_minus_inf(value):
+    return float("-inf") if value is None else float(value)
+
+
+def checkpoint_to_dict(population) -> dict:
+    index = {id(g): i for i, g in enumerate(population.genomes)}
+    species = []
+    for s in population.species_set.species.values():
+        species.append({"key": s.key, "created": s.created, "last_improved": s.last_improved,
+                        "best_fitness": _finite_or_none(s.best_fitness),
+                        "representative": genome_to_dict(s.representative),
+                        "members": [index[id(g)] for g in s.members]})
+    version, state, gauss = population.rng.getstate()
+    return {
+        "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+        "config": population.config.to_dict(), "seed": population.seed,
+        "num_inputs": population.num_inputs, "num_outputs": population.num_outputs,
+        "generation": population.generation,
+        "total_evaluations": population.total_evaluations, "next_key": population.next_key,
+        "stall": {"best_fitness": _finite_or_none(population.stall.best_fitness),
+                  "last_improved": population.stall.last_improved},
+        "innovation": population.tracker.to_dict(),
+        "species_set": {"next_key": population.species_set.next_key,
+                        "threshold": population.species_set.threshold, "species": species},
+        "genomes": [genome_to_dict(g) for g in population.genomes],
+        "best_genome": (None if population.best_genome is None
+                        else genome_to_dict(population.best_genome)),
+        "rng": {"python": [version, list(state), gauss],
+                "numpy": population.np_rng.bit_generator.state},
+    }
+
+
+def save_checkpoint(path: str | Path, population) -> Path:
+    path = Path(path)
+    write_text_atomic(path, json.dumps(checkpoint_to_dict(population), allow_nan=False))
+    return path
+
+
+def load_checkpoint(path: str | Path):
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot read checkpoint ({exc.strerror})") from None
+    try:
+        data = parse_json(text, path)
+        return checkpoint_from_dict(data, source=str(path))
+    except GenomeFormatError as exc:
+        raise CheckpointError(str(exc)) from None
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise CheckpointError(f"{path}: invalid checkpoint: {exc!r}") from None
+
+
+def checkpoint_from_dict(data: dict, source: str = "<checkpoint>"):
+    from evolution_manager.population import Population
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{source}: not a {CHECKPOINT_FORMAT} file")
+    if data.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(f"{source}: unknown checkpoint version {data.get('version')!r}")
+    config = NeatConfig.from_dict(data["config"], source=f"{source} (config)")
+    population = Population.__new__(Population)
+    population.config = config
+    population.seed = int(data["seed"])
+    population.num_inputs = int(data["num_inputs"])
+    population.num_outputs = int(data["num_outputs"])
+    population.generation = int(data["generation"])
+    population.total_evaluations = int(data["total_evaluations"])
+    population.next_key = int(data["next_key"])
+    population.stall = StallRecord(_or_minus_inf(data["stall"]["best_fitness"]),
+                                   int(data["stall"]["last_improved"]))
+    population.tracker = InnovationTracker.from_dict(data["innovation"])
+    population.genomes = [genome_from_dict(g, f"{source} genomes[{i}]")
+                          for i, g in enumerate(data["genomes"])]
+    population.species_set = _species_set_from_dict(data["species_set"], population.genomes,
+                                                    source)
+    best = data["best_genome"]
+    population.best_genome = None if best is None else genome_from_dict(best, f"{source} best")
+    population.rng = random.Random()
+    version, state, gauss = data["rng"]["python"]
+    population.rng.setstate((version, tuple(state), gauss))
+    population.np_rng = np.random.Generator(np.random.PCG64())
+    population.np_rng.bit_generator.state = data["rng"]["numpy"]
+    return population
+
+
+def _species_set_from_dict(data: dict, genomes: list, source: str) -> SpeciesSet:
+    species_set = SpeciesSet(float(data["threshold"]))
+    species_set.next_key = int(data["next_key"])
+    for item in data["species"]:
+        rep = genome_from_dict(item["representative"], f"{source} species {item['key']}")
+        species = Species(int(item["key"]), int(item["created"]), rep)
+        species.last_improved = int(item["last_improved"])
+        species.best_fitness = _or_minus_inf(item["best_fitness"])
+        species.members = [genomes[i] for i in item["members"]]
+        species_set.species[species.key] = species
+    return species_set

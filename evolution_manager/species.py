@@ -1,0 +1,200 @@
+"""Speciation (section 3.3 of Stanley & Miikkulainen 2002).
+
+Compatibility distance  delta = c1 E / N + c2 D / N + c3 W  over connection
+genes aligned by innovation number: E excess genes (beyond the other genome's
+highest innovation), D disjoint genes, W mean absolute weight difference of
+matching genes, N the larger genome's gene count (1 for genomes smaller than
+``normalize_min_genes``).  Each generation a genome joins the first species
+whose representative (a random member of that species in the previous
+generation) is within the threshold, else it founds a new species.
+
+Generation 0 can instead be grouped by K-means (the biped paper's start), see
+:func:`kmeans_groups`.
+"""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+
+from evolution_manager.neat_config import NeatConfig
+from neat_brain.genome import Genome
+
+
+def compatibility_distance(genome1: Genome, genome2: Genome, config: NeatConfig) -> float:
+    genes1, genes2 = genome1.connections, genome2.connections
+    if not genes1 and not genes2:
+        return 0.0
+    max1 = max(genes1) if genes1 else -1
+    max2 = max(genes2) if genes2 else -1
+    excess = disjoint = matching = 0
+    weight_difference = 0.0
+    # iterate in dict order (not over sets) so float sums are reproducible
+    for innovation, gene in genes1.items():
+        mate = genes2.get(innovation)
+        if mate is not None:
+            matching += 1
+            weight_difference += abs(gene.weight - mate.weight)
+        elif innovation > max2:
+            excess += 1
+        else:
+            disjoint += 1
+    for innovation in genes2:
+        if innovation not in genes1:
+            if innovation > max1:
+                excess += 1
+            else:
+                disjoint += 1
+    n = max(len(genes1), len(genes2))
+    if n < config.normalize_min_genes:
+        n = 1
+    mean_weight = weight_difference / matching if matching else 0.0
+    return (config.compatibility_excess_coefficient * excess / n
+            + config.compatibility_disjoint_coefficient * disjoint / n
+            + config.compatibility_weight_coefficient * mean_weight)
+
+
+class Species:
+    """A niche: its members this generation and its improvement record."""
+
+    def __init__(self, key: int, created: int, representative: Genome):
+        self.key = key
+        self.created = created
+        self.representative = representative
+        self.members: list[Genome] = []
+        self.best_fitness = float("-inf")   # best member fitness ever (for stagnation)
+        self.last_improved = created
+
+    def update_record(self, generation: int) -> float:
+        """After evaluation: note an improvement; returns this generation's best."""
+        best = max(g.fitness for g in self.members)
+        if best > self.best_fitness:
+            self.best_fitness = best
+            self.last_improved = generation
+        return best
+
+    def __repr__(self) -> str:
+        return f"Species({self.key}, size={len(self.members)}, best={self.best_fitness})"
+
+
+class SpeciesSet:
+    def __init__(self, threshold: float):
+        self.species: dict[int, Species] = {}
+        self.next_key = 1
+        self.threshold = threshold
+
+    def new_species(self, generation: int, representative: Genome) -> Species:
+        species = Species(self.next_key, generation, representative)
+        self.species[species.key] = species
+        self.next_key += 1
+        return species
+
+    def speciate(self, genomes: list[Genome], generation: int, config: NeatConfig,
+                 rng: random.Random) -> None:
+        """Assign ``genomes`` to species; representatives are drawn from the old members."""
+        for species in self.species.values():
+            if species.members:
+                species.representative = rng.choice(species.members)
+            species.members = []
+        for genome in genomes:
+            for species in self.species.values():
+                if compatibility_distance(genome, species.representative,
+                                          config) < self.threshold:
+                    species.members.append(genome)
+                    break
+            else:
+                self.new_species(generation, genome).members.append(genome)
+        self.species = {k: s for k, s in self.species.items() if s.members}
+
+    def adjust_threshold(self, config: NeatConfig) -> None:
+        """Dynamic threshold: one step toward ``target_species`` species."""
+        if not config.dynamic_threshold:
+            return
+        count = len(self.species)
+        if count < config.target_species:
+            self.threshold = max(config.threshold_min, self.threshold - config.threshold_step)
+        elif count > config.target_species:
+            self.threshold += config.threshold_step
+
+    def group(self, groups: list[list[Genome]], generation: int,
+              representatives: list[Genome]) -> None:
+        """Install precomputed groups (K-means) as new species."""
+        for members, representative in zip(groups, representatives):
+            species = self.new_species(generation, representative)
+            species.members = list(members)
+
+    def species_of(self) -> dict[int, int]:
+        """genome key -> species key for the current members."""
+        return {g.key: s.key for s in self.species.values() for g in s.members}
+
+
+# ---------------------------------------------------------------- K-means start
+
+def gene_feature_matrix(genomes: list[Genome], config: NeatConfig) -> np.ndarray:
+    """Rows embedding genomes so that Euclidean distance mirrors compatibility.
+
+    One presence column and one weight column per innovation number in the
+    population.  For two genomes the squared distance is
+    ``s^2 * (E + D) + c3^2 * (sum over matching (w1 - w2)^2 + sum over
+    non-matching w^2)`` with ``s^2 = (c1 + c2) / 2``: the same ingredients as the
+    compatibility distance (non-matching genes and weight differences of
+    matching genes, aligned by historical marking), in a vector space where
+    centroids exist, which K-means needs and delta does not provide.
+    """
+    innovations = sorted({i for g in genomes for i in g.connections})
+    column = {innovation: j for j, innovation in enumerate(innovations)}
+    m = len(innovations)
+    presence_scale = np.sqrt((config.compatibility_excess_coefficient
+                              + config.compatibility_disjoint_coefficient) / 2.0)
+    features = np.zeros((len(genomes), 2 * m), dtype=np.float64)
+    for row, genome in enumerate(genomes):
+        for innovation, gene in genome.connections.items():
+            j = column[innovation]
+            features[row, j] = presence_scale
+            features[row, m + j] = config.compatibility_weight_coefficient * gene.weight
+    return features
+
+
+def kmeans_groups(genomes: list[Genome], k: int, iterations: int, config: NeatConfig,
+                  rng: np.random.Generator) -> tuple[list[list[Genome]], list[Genome]]:
+    """K-means (k-means++ seeding, Lloyd iterations); returns (groups, representatives).
+
+    Empty clusters are dropped; each group's representative is the member
+    nearest to its centroid.
+    """
+    x = gene_feature_matrix(genomes, config)
+    k = max(1, min(k, len(genomes)))
+    centroids = _kmeans_plus_plus(x, k, rng)
+    labels = np.zeros(len(genomes), dtype=np.intp)
+    for _ in range(iterations):
+        d2 = ((x[:, None, :] - centroids[None, :, :]) ** 2).sum(axis=2)
+        new_labels = np.argmin(d2, axis=1)
+        if _ > 0 and np.array_equal(new_labels, labels):
+            break
+        labels = new_labels
+        for c in range(k):
+            if np.any(labels == c):
+                centroids[c] = x[labels == c].mean(axis=0)
+    groups, representatives = [], []
+    for c in range(k):
+        rows = np.flatnonzero(labels == c)
+        if rows.size == 0:
+            continue
+        nearest = rows[np.argmin(((x[rows] - centroids[c]) ** 2).sum(axis=1))]
+        groups.append([genomes[i] for i in rows])
+        representatives.append(genomes[int(nearest)])
+    return groups, representatives
+
+
+def _kmeans_plus_plus(x: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    centroids = [x[int(rng.integers(len(x)))]]
+    for _ in range(1, k):
+        d2 = np.min([((x - c) ** 2).sum(axis=1) for c in centroids], axis=0)
+        total = d2.sum()
+        if total <= 0:          # all points coincide with centroids: pick any
+            index = int(rng.integers(len(x)))
+        else:
+            index = int(rng.choice(len(x), p=d2 / total))
+        centroids.append(x[index])
+    return np.array(centroids, dtype=np.float64)

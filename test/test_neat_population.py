@@ -1,0 +1,199 @@
+"""The engine end to end: determinism, resume, checkpoints, statistics, config
+validation, evaluators (process pool == serial), and XOR solved on a budget."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from benchmarks.xor import XOR_CONFIG, XorEvaluator, run_engine, xor_fitness  # noqa: E402
+from evolution_manager.checkpoint import CheckpointError  # noqa: E402
+from evolution_manager.evaluators import (EvalResult, ProcessPoolEvaluator,  # noqa: E402
+                                          SerialEvaluator)
+from evolution_manager.neat_config import DEFAULT_YAML, NeatConfig, load_neat_config  # noqa: E402
+from evolution_manager.population import Population  # noqa: E402
+from evolution_manager.statistics import STATS_KEYS, TIME_KEYS, read_stats  # noqa: E402
+from msg_config.config import ConfigError  # noqa: E402
+from neat_brain.genome import genome_to_dict  # noqa: E402
+from neat_brain.network import RecurrentNetwork  # noqa: E402
+
+XOR = NeatConfig.from_dict(XOR_CONFIG)
+
+
+def sequence_fitness(genome) -> EvalResult:
+    """A small recurrent task (needs memory): output the previous step's input."""
+    net = RecurrentNetwork.from_genome(genome)
+    pattern = [1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0]
+    error, previous = 0.0, 0.0
+    for x in pattern:
+        error += abs(net.step([x])[0] - previous)
+        previous = x
+    reason = "good" if error < 4.0 else "poor"
+    return EvalResult(len(pattern) - error, {"reason": reason})
+
+
+def bad_fitness(genome) -> float:
+    return [float("nan"), -1.0, float("inf"), 2.0][genome.key % 4]
+
+
+def strip_times(rows):
+    return [{k: v for k, v in r.items() if k not in TIME_KEYS} for r in rows]
+
+
+def genome_dicts(population):
+    return [genome_to_dict(g) for g in population.genomes]
+
+
+RECURRENT = NeatConfig(population_size=40, initial_population="random",
+                       initial_speciation="kmeans", kmeans_species=4, dynamic_threshold=True,
+                       target_species=4, add_node_rate=0.2, add_connection_rate=0.3,
+                       toggle_enable_rate=0.05, crossover_average_prob=0.4)
+
+
+def test_default_yaml_holds_every_key_with_defaults():
+    assert load_neat_config() == NeatConfig()
+    import yaml
+    assert set(yaml.safe_load(DEFAULT_YAML.read_text())) == set(NeatConfig().to_dict())
+
+
+@pytest.mark.parametrize("text, key", [
+    ("population_size: -5\n", "population_size"),
+    ("add_node_rate: 1.5\n", "add_node_rate"),
+    ("crossover_rate: -0.1\n", "crossover_rate"),
+    ("compatibilty_threshold: 3.0\n", "compatibilty_threshold"),     # typo: unknown key
+    ("initial_population: grown\n", "initial_population"),
+    ("allow_recurrent: 1\n", "allow_recurrent"),
+    ("survival_threshold: 0\n", "survival_threshold"),
+])
+def test_bad_config_is_refused_at_load(tmp_path, text, key):
+    path = tmp_path / "neat.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        NeatConfig.load(path)
+    assert key in str(info.value) and str(path) in str(info.value)
+
+
+def test_same_seed_same_run_and_other_seed_differs():
+    def run(seed):
+        pop = Population(RECURRENT, 1, 1, seed)
+        rows = [pop.run_generation(SerialEvaluator(sequence_fitness)) for _ in range(6)]
+        return strip_times(rows), genome_dicts(pop)
+    assert run(3) == run(3)
+    assert run(3) != run(4)
+
+
+@pytest.mark.parametrize("config, fitness, inputs", [
+    (XOR, xor_fitness, 2), (RECURRENT, sequence_fitness, 1)])
+def test_resume_continues_exactly(tmp_path, config, fitness, inputs):
+    evaluator = SerialEvaluator(fitness)
+    straight = Population(config, inputs, 1, seed=11)
+    rows_straight = [straight.run_generation(evaluator) for _ in range(10)]
+
+    first = Population(config, inputs, 1, seed=11)
+    first.run(evaluator, 5, checkpoint_dir=tmp_path / "ck", checkpoint_every=5,
+              stats_path=tmp_path / "stats")
+    resumed = Population.load_checkpoint(tmp_path / "ck" / "gen-0005.json")
+    assert resumed.generation == 5
+    resumed.run(evaluator, 5, stats_path=tmp_path / "stats")
+
+    assert strip_times(read_stats(tmp_path / "stats")) == strip_times(
+        json.loads(json.dumps(rows_straight)))
+    assert genome_dicts(resumed) == genome_dicts(straight)
+    assert genome_to_dict(resumed.best_genome) == genome_to_dict(straight.best_genome)
+    assert resumed.rng.getstate() == straight.rng.getstate()
+
+
+def test_stats_rows_have_the_contract_keys(tmp_path):
+    pop = Population(RECURRENT, 1, 1, seed=2)
+    seen = []
+    best = pop.run(SerialEvaluator(sequence_fitness), 3, stats_path=tmp_path,
+                   on_generation=lambda p, s: seen.append(s["generation"]))
+    rows = read_stats(tmp_path)
+    assert seen == [0, 1, 2] and [r["generation"] for r in rows] == [0, 1, 2]
+    assert all(tuple(r) == STATS_KEYS for r in rows)
+    row = rows[-1]
+    assert sum(row["species_sizes"].values()) == RECURRENT.population_size == row["evaluations"]
+    assert row["total_evaluations"] == 3 * RECURRENT.population_size
+    assert sum(row["termination_reasons"].values()) == RECURRENT.population_size
+    assert best.fitness == max(r["best_fitness"] for r in rows)
+    header = (tmp_path / "stats.csv").read_text().splitlines()[0].split(",")
+    assert "best_fitness" in header and "species_sizes" not in header
+    assert len((tmp_path / "stats.csv").read_text().splitlines()) == 4
+
+
+def test_fitness_threshold_and_callback_stop_the_run():
+    pop = Population(XOR.replace(fitness_threshold=0.0), 2, 1, seed=1)
+    pop.run(SerialEvaluator(xor_fitness), 50)
+    assert pop.generation == 1
+    pop = Population(XOR, 2, 1, seed=1)
+    pop.run(SerialEvaluator(xor_fitness), 50, on_generation=lambda p, s: s["generation"] == 2)
+    assert pop.generation == 3
+
+
+def test_invalid_fitness_is_clamped_and_flagged():
+    results = SerialEvaluator(bad_fitness).evaluate(Population(XOR, 2, 1, 0).genomes[:4])
+    assert [r.fitness for r in results] == [0.0, 0.0, 0.0, 2.0]
+    assert all("invalid_fitness" in r.info for r in results[:3])
+    pop = Population(XOR.replace(population_size=20), 2, 1, 0)
+    stats = pop.run_generation(SerialEvaluator(bad_fitness))
+    assert math.isfinite(stats["mean_fitness"]) and stats["best_fitness"] == 2.0
+
+
+def test_process_pool_equals_serial():
+    genomes = Population(RECURRENT, 1, 1, seed=5).genomes
+    serial = SerialEvaluator(sequence_fitness).evaluate(genomes)
+    with ProcessPoolEvaluator(sequence_fitness, workers=2) as pool:
+        parallel = pool.evaluate(genomes)
+        assert pool.evaluate([]) == []
+    assert parallel == serial
+    pop_a, pop_b = Population(XOR, 2, 1, seed=8), Population(XOR, 2, 1, seed=8)
+    with ProcessPoolEvaluator(xor_fitness, workers=2) as pool:
+        rows_a = [pop_a.run_generation(pool) for _ in range(3)]
+    rows_b = [pop_b.run_generation(SerialEvaluator(xor_fitness)) for _ in range(3)]
+    assert strip_times(rows_a) == strip_times(rows_b)
+
+
+def test_random_start_with_kmeans_species():
+    pop = Population(RECURRENT.replace(population_size=60, kmeans_species=5), 2, 3, seed=1)
+    assert 1 < len(pop.species) <= 5
+    assert sum(len(s.members) for s in pop.species.values()) == 60
+    assert len({len(g.connections) for g in pop.genomes}) > 1      # topologies differ
+    assert any(g.num_hidden() > 0 for g in pop.genomes)
+    # equal structures share innovation numbers from generation 0 on
+    links = {}
+    for g in pop.genomes:
+        for c in g.connections.values():
+            assert links.setdefault(c.innovation, (c.in_node, c.out_node)) == (c.in_node, c.out_node)
+
+
+def test_bad_checkpoint_is_refused(tmp_path):
+    path = tmp_path / "ck.json"
+    Population(XOR.replace(population_size=10), 2, 1, 0).save_checkpoint(path)
+    data = json.loads(path.read_text())
+    path.write_text(path.read_text()[:100])
+    with pytest.raises(CheckpointError, match="truncated"):
+        Population.load_checkpoint(path)
+    data["version"] = 7
+    path.write_text(json.dumps(data))
+    with pytest.raises(CheckpointError, match="version"):
+        Population.load_checkpoint(path)
+
+
+def test_xor_is_solved_within_a_bounded_budget():
+    """3 seeds, 100 generations each (15,000 evaluations): a wrong NEAT fails this."""
+    results = [run_engine(seed, max_generations=100) for seed in range(3)]
+    assert all(r.solved for r in results), results
+    evaluator = XorEvaluator()
+    pop = Population(XOR, 2, 1, seed=0)
+    while evaluator.solution is None:
+        pop.run_generation(evaluator)
+    assert xor_fitness(evaluator.solution).info["solved"]
+    assert evaluator.solution.num_hidden() >= 1                  # XOR needs a hidden node
