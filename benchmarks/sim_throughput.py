@@ -10,11 +10,20 @@
    the standing state every ``--raw-restore`` control steps (restore not timed) to
    keep its contacts like the standing episode's.
 3. Ratio = episode control steps/s over raw control steps/s (goal >= 0.90).
+4. Also: the time spent inside ``stepSimulation`` during the episode itself (same
+   states, so the fairest baseline: a limp body is cheaper to solve than one
+   held upright against its joint limits), and its share of the episode's time.
+
+``--sweep 5,10,20,50`` also runs, per solver iteration count, the standing test
+(20 s, standing targets: worst torso pitch, COM sag, foot slip) and a drop test
+(the standing body released 0.3 m above the ground: worst ground penetration,
+still standing after 5 s?) next to the throughput figures.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -25,6 +34,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from biped_sim.config import EpisodeConfig, SimConfig  # noqa: E402
 from biped_sim.episode import EpisodeRunner  # noqa: E402
+import biped_sim.skeleton as skeleton_module  # noqa: E402
 
 
 def episode_rate(runner: EpisodeRunner, steps: int) -> float:
@@ -34,6 +44,37 @@ def episode_rate(runner: EpisodeRunner, steps: int) -> float:
     for _ in range(steps):
         runner.step(targets)
     return steps / (time.perf_counter() - start)
+
+
+class _TimedPybullet:
+    """Stands in for the pybullet module inside biped_sim.skeleton, timing stepSimulation."""
+
+    def __init__(self):
+        self.elapsed = 0.0
+
+    def __getattr__(self, name):
+        return getattr(p, name)
+
+    def stepSimulation(self, *args, **kwargs):
+        start = time.perf_counter()
+        p.stepSimulation(*args, **kwargs)
+        self.elapsed += time.perf_counter() - start
+
+
+def physics_share(runner: EpisodeRunner, steps: int) -> tuple[float, float]:
+    """(stepSimulation-only control steps/s on the episode's own states, share of time)."""
+    timed = _TimedPybullet()
+    skeleton_module.p = timed
+    try:
+        targets = runner.standing_pose
+        runner.reset()
+        start = time.perf_counter()
+        for _ in range(steps):
+            runner.step(targets)
+        total = time.perf_counter() - start
+    finally:
+        skeleton_module.p = p
+    return steps / timed.elapsed, timed.elapsed / total
 
 
 def raw_rate(runner: EpisodeRunner, steps: int, restore_every: int) -> float:
@@ -51,6 +92,47 @@ def raw_rate(runner: EpisodeRunner, steps: int, restore_every: int) -> float:
     return steps / elapsed
 
 
+def standing_test(runner: EpisodeRunner, steps: int = 1200) -> dict:
+    obs = runner.reset()
+    start_z, pitch = obs.com[2], 0.0
+    for _ in range(steps):
+        obs = runner.step(runner.standing_pose)
+        pitch = max(pitch, abs(obs.torso_pitch))
+    return {"pitch_deg": math.degrees(pitch), "sag_mm": 1000 * (start_z - obs.com[2]),
+            "slip_mm": 1000 * float(abs(obs.feet_x).max())}
+
+
+def drop_test(runner: EpisodeRunner, height: float = 0.3, steps: int = 300) -> dict:
+    sk = runner.skeleton
+    stand_z = runner.reset().com[2]
+    p.resetJointState(sk.robot, sk.root_ids[1], sk.start_root[1] + height,
+                      physicsClientId=sk.client)
+    sk.refresh()
+    depth = 0.0
+    for _ in range(steps):
+        obs = runner.step(runner.standing_pose)
+        points = p.getContactPoints(sk.robot, sk.plane, physicsClientId=sk.client)
+        depth = max([depth] + [-pt[8] for pt in points])
+    # Standing = COM above 85 % of its standing height (the SCONE/Geyer fall criterion).
+    standing = obs.com[2] > 0.85 * stand_z
+    return {"penetration_mm": 1000 * depth, "standing_after_5s": bool(standing)}
+
+
+def sweep(iterations: list[int], steps: int) -> None:
+    print("iters  episode/s   raw/s  ratio  stand:pitch(deg) sag(mm) slip(mm)  "
+          "drop:penetration(mm) standing")
+    for n in iterations:
+        runner = EpisodeRunner(sim=SimConfig(solver_iterations=n),
+                               episode=EpisodeConfig(max_steps=10 ** 9).only_rules())
+        ep = max(episode_rate(runner, steps) for _ in range(2))
+        raw = max(raw_rate(runner, steps, 10) for _ in range(2))
+        st, dr = standing_test(runner), drop_test(runner)
+        print(f"{n:5d} {ep:10.0f} {raw:7.0f} {ep / raw:6.3f}  {st['pitch_deg']:16.3f} "
+              f"{st['sag_mm']:7.2f} {st['slip_mm']:8.3f}  {dr['penetration_mm']:20.2f} "
+              f"{dr['standing_after_5s']}")
+        runner.close()
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="control steps per measurement")
@@ -58,18 +140,26 @@ def main(argv=None) -> int:
     parser.add_argument("--raw-restore", type=int, default=10,
                         help="raw loop: restore the standing state every N control steps")
     parser.add_argument("--repeats", type=int, default=3, help="best of N (less noise)")
+    parser.add_argument("--sweep", default=None,
+                        help="comma-separated solver iteration counts: quality + speed table")
     args = parser.parse_args(argv)
+    if args.sweep:
+        sweep([int(v) for v in args.sweep.split(",")], args.steps)
+        return 0
     sim = SimConfig() if args.solver_iterations is None else SimConfig(
         solver_iterations=args.solver_iterations)
-    runner = EpisodeRunner(sim=sim, episode=EpisodeConfig(max_steps=10 ** 9))
+    runner = EpisodeRunner(sim=sim, episode=EpisodeConfig(max_steps=10 ** 9).only_rules())
     episode_rate(runner, 200)   # warm-up
     ep = max(episode_rate(runner, args.steps) for _ in range(args.repeats))
     raw = max(raw_rate(runner, args.steps, args.raw_restore) for _ in range(args.repeats))
+    own, share = max(physics_share(runner, args.steps) for _ in range(args.repeats))
     print(f"model: standing targets, {sim.physics_hz} Hz physics, {sim.control_hz} Hz control "
           f"({sim.substeps} substeps), solver_iterations={sim.solver_iterations}")
     print(f"episode (PID every substep + sensors): {ep:10.1f} control steps/s")
     print(f"raw stepSimulation, same substeps:     {raw:10.1f} control steps/s")
     print(f"ratio episode/raw:                     {ep / raw:10.3f}  (goal >= 0.90)")
+    print(f"stepSimulation alone on the episode's own states: {own:10.1f} control steps/s; "
+          f"the physics is {100 * share:.1f} % of the episode's time (ratio {ep / own:.3f})")
     runner.close()
     return 0
 

@@ -27,7 +27,7 @@ TERMINATION_REASONS = ("max_steps", "both_feet_off", "feet_behind", "target_out_
 LIMIT_TOLERANCE = 1e-9
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # not frozen: a frozen __init__ costs microseconds every step
 class Observation:
     """Sensors after a control step (numpy float64 arrays, JOINT_NAMES / BODY_NAMES order)."""
     step: int
@@ -143,15 +143,22 @@ class EpisodeRunner:
             values = np.asarray(targets, dtype=np.float64)
         except (TypeError, ValueError):
             values = None
-        if values is None or values.shape != (NUM_JOINTS,) or not np.isfinite(values).all():
+        if values is None or values.shape != (NUM_JOINTS,):
             self._end("invalid_targets")
             return None
-        outside = ((values < self.joint_lower - LIMIT_TOLERANCE)
-                   | (values > self.joint_upper + LIMIT_TOLERANCE)).any()
+        # np.minimum/np.maximum: np.clip costs 2.6 us at this size.  NaN != NaN, so
+        # the fast path only takes finite targets inside the limits.
+        clipped = np.minimum(np.maximum(values, self.joint_lower), self.joint_upper)
+        if (clipped == values).all():
+            return values
+        if not np.isfinite(values).all():
+            self._end("invalid_targets")
+            return None
+        outside = (np.abs(clipped - values) > LIMIT_TOLERANCE).any()
         if outside and self.episode.target_out_of_limits.enabled:
             self._end("target_out_of_limits")
             return None
-        return np.clip(values, self.joint_lower, self.joint_upper)
+        return clipped
 
     def _observe(self) -> Observation:
         sk = self.skeleton
@@ -164,16 +171,22 @@ class EpisodeRunner:
         flags = np.array([FLAG_CONTACT if link in contacts else FLAG_NO_CONTACT
                           for link in self._foot_links])
         self._fallen = not self._fall_links.isdisjoint(contacts)
-        values = {"torso_pitch": sk.root_q[2], "torso_pitch_velocity": sk.root_qd[2],
-                  "com_height": com[2], "joint_angles": sk.q, "joint_velocities": sk.qd}
-        if self._need_velocity:
-            values["com_x_velocity"] = self._masses @ velocities[:, 0]
-        inputs = np.concatenate([flags] + [np.atleast_1d(values[n]) for n in self.inputs.extra])
+        inputs = flags
+        if self.inputs.extra:
+            inputs = self._extra_inputs(flags, com, velocities)
         return Observation(
             step=self.step_count, time=self.step_count * self.control_dt, flags=flags,
             inputs=inputs, joint_angles=sk.q, joint_velocities=sk.qd,
             joint_torques=self.muscles.torque.copy(), body_positions=positions, com=com,
             torso_pitch=float(sk.root_q[2]), feet_x=positions[self._feet, 0] - self._start_feet_x)
+
+    def _extra_inputs(self, flags, com, velocities) -> np.ndarray:
+        sk = self.skeleton
+        values = {"torso_pitch": sk.root_q[2], "torso_pitch_velocity": sk.root_qd[2],
+                  "com_height": com[2], "joint_angles": sk.q, "joint_velocities": sk.qd}
+        if self._need_velocity:
+            values["com_x_velocity"] = self._masses @ velocities[:, 0]
+        return np.concatenate([flags] + [np.atleast_1d(values[n]) for n in self.inputs.extra])
 
     def _check_termination(self) -> None:
         rules, obs = self.episode, self.observation

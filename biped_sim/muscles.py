@@ -24,22 +24,24 @@ class Muscles:
         # Clamp of the integral state (rad s) so that ki * integral <= limit * strength.
         with np.errstate(divide="ignore", invalid="ignore"):
             bound = np.where(self.ki > 0, integral_limit * self.strength / self.ki, 0.0)
-        self._bound = bound
+        self._bound, self._low = bound, -bound
+        self._weakest = -self.strength
         self.integral = np.zeros_like(self.kp)
         self.torque = np.zeros_like(self.kp)
 
     def reset(self) -> None:
-        self.integral[:] = 0.0
-        self.torque[:] = 0.0
+        self.integral = np.zeros_like(self.kp)
+        self.torque = np.zeros_like(self.kp)
 
     def compute(self, target: np.ndarray, angle, velocity) -> np.ndarray:
         """Torques for one substep; also kept in ``self.torque``.
 
-        Eight small numpy operations: at 11 joints numpy's per-call overhead
-        dominates, so fewer calls is what makes it fast (about 7 us).
+        At 11 joints numpy's per-call overhead is the whole cost, so this uses few
+        calls and np.minimum/np.maximum (0.5 us each) instead of np.clip (2.6 us).
         """
         error = target - angle
-        np.clip(self.integral + error * self.dt, -self._bound, self._bound, out=self.integral)
-        self.torque = np.clip(self.kp * error + self.ki * self.integral - self.kd * velocity,
-                              -self.strength, self.strength)
+        self.integral = np.minimum(np.maximum(self.integral + error * self.dt, self._low),
+                                   self._bound)
+        raw = self.kp * error + self.ki * self.integral - self.kd * velocity
+        self.torque = np.minimum(np.maximum(raw, self._weakest), self.strength)
         return self.torque

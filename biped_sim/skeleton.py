@@ -262,6 +262,11 @@ class Skeleton:
         p.performCollisionDetection(physicsClientId=self.client)
         self._read_all()
 
+    def refresh(self) -> None:
+        """Re-read the joint states after changing them from outside (resetJointState)."""
+        p.performCollisionDetection(physicsClientId=self.client)
+        self._read_all()
+
     def _read_all(self) -> None:
         columns = tuple(zip(*p.getJointStates(self.robot, self.all_ids,
                                                physicsClientId=self.client)))
@@ -276,9 +281,10 @@ class Skeleton:
         for k in range(self.substeps):
             if k:
                 # Tuples go straight into the numpy PID (no array building here).
-                q, qd = tuple(zip(*p.getJointStates(robot, ids, physicsClientId=cid)))[:2]
+                q, qd, _, _ = zip(*p.getJointStates(robot, ids, physicsClientId=cid))
             torque = muscles.compute(targets, q, qd)
-            p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=torque,
+            # A list parses faster than an ndarray in pybullet (1.5 vs 2.3 us).
+            p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=torque.tolist(),
                                         physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
         self._read_all()
