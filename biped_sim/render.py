@@ -118,7 +118,7 @@ def genome_input_names(path) -> list[str] | None:
 class Camera:
     """Side view from -y (the walker's right) that follows the torso's x."""
 
-    def __init__(self, runner: EpisodeRunner, width=320, height=240, distance=3.2, fov=45.0):
+    def __init__(self, runner: EpisodeRunner, width=320, height=240, distance=3.6, fov=45.0):
         self.runner, self.width, self.height, self.distance = runner, width, height, distance
         self.client = runner.skeleton.client
         self.projection = p.computeProjectionMatrixFOV(fov, width / height, 0.1, 50.0,
@@ -130,7 +130,7 @@ class Camera:
         start = (math.floor(x / TICK_SPACING) - TICKS // 2) * TICK_SPACING
         p.resetBasePositionAndOrientation(self.ticks, [start, 0, 0], [0, 0, 0, 1],
                                           physicsClientId=self.client)
-        view = p.computeViewMatrix([x, -self.distance, 1.0], [x, 0, 0.8], [0, 0, 1],
+        view = p.computeViewMatrix([x, -self.distance, 0.95], [x, 0, 0.95], [0, 0, 1],
                                    physicsClientId=self.client)
         _, _, rgba, _, _ = p.getCameraImage(self.width, self.height, view, self.projection,
                                             shadow=0, renderer=p.ER_TINY_RENDERER,

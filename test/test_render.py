@@ -31,3 +31,23 @@ def test_cli_renders_each_builtin_controller(tmp_path, capsys):
                      "--width", "64", "--height", "48"]) == 0
         assert (out / "walk.png").is_file() and (out / "walk.gif").is_file()
     assert "fitness" in capsys.readouterr().out
+
+
+def test_cli_drives_a_genome_when_neat_brain_is_there(tmp_path):
+    import pytest
+    pytest.importorskip("neat_brain.controller")
+    nodes = ([{"id": 0, "type": "input"}, {"id": 1, "type": "input"}, {"id": 2, "type": "bias"}]
+             + [{"id": 3 + i, "type": "output"} for i in range(11)])
+    connections = [{"innovation": i + 1, "in": i % 3, "out": 3 + i, "weight": 0.2,
+                    "enabled": True} for i in range(11)]
+    genome = {"format": "neat-genome", "version": 1, "key": 1, "fitness": None,
+              "num_inputs": 2, "num_outputs": 11,
+              "activation": {"function": "steepened_sigmoid", "slope": 4.9},
+              "nodes": nodes, "connections": connections,
+              "metadata": {"input_names": ["left_foot", "right_foot"]}}
+    path = tmp_path / "genome.json"
+    path.write_text(json.dumps(genome))
+    out = tmp_path / "genome"
+    assert main(["--genome", str(path), "--out", str(out), "--steps", "12", "--width", "64",
+                 "--height", "48"]) == 0
+    assert json.loads((out / "walk.json").read_text())["reason"]
