@@ -21,16 +21,16 @@ class Muscles:
         self.kd = np.asarray(kd, dtype=float).copy()
         self.strength = np.asarray(strength, dtype=float).copy()
         self.dt = float(dt)
-        # Clamp of the integral state (rad s) so that ki * integral <= limit * strength.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bound = np.where(self.ki > 0, integral_limit * self.strength / self.ki, 0.0)
-        self._bound, self._low = bound, -bound
+        # The integral is kept in torque units (ki * sum(e dt)): one multiply less
+        # per substep, and the anti-windup clamp is simply a fraction of strength.
+        self._ki_dt = self.ki * self.dt
+        self._high = integral_limit * self.strength
+        self._low = -self._high
         self._weakest = -self.strength
-        self.integral = np.zeros_like(self.kp)
-        self.torque = np.zeros_like(self.kp)
+        self.reset()
 
     def reset(self) -> None:
-        self.integral = np.zeros_like(self.kp)
+        self.integral_torque = np.zeros_like(self.kp)
         self.torque = np.zeros_like(self.kp)
 
     def compute(self, target: np.ndarray, angle, velocity) -> np.ndarray:
@@ -40,8 +40,8 @@ class Muscles:
         calls and np.minimum/np.maximum (0.5 us each) instead of np.clip (2.6 us).
         """
         error = target - angle
-        self.integral = np.minimum(np.maximum(self.integral + error * self.dt, self._low),
-                                   self._bound)
-        raw = self.kp * error + self.ki * self.integral - self.kd * velocity
+        self.integral_torque = np.minimum(
+            np.maximum(self.integral_torque + self._ki_dt * error, self._low), self._high)
+        raw = self.kp * error + self.integral_torque - self.kd * velocity
         self.torque = np.minimum(np.maximum(raw, self._weakest), self.strength)
         return self.torque

@@ -124,3 +124,19 @@ def test_two_worlds_in_one_process_do_not_interfere():
     alone = trajectory([a])
     assert np.array_equal(together[0], together[1]) and np.array_equal(together[0], alone[0])
     a.close()
+
+
+def test_muscle_pid_is_torque_limited_with_bounded_integral():
+    from biped_sim.muscles import Muscles
+    m = Muscles(kp=[100.0, 10.0], ki=[50.0, 0.0], kd=[5.0, 1.0], strength=[20.0, 30.0],
+                dt=1 / 240, integral_limit=0.5)
+    for _ in range(10000):   # a large error held for 40 s: would wind up without the clamp
+        torque = m.compute(np.array([1.0, 0.1]), np.zeros(2), np.zeros(2))
+    assert torque.tolist() == [20.0, 1.0]          # saturated; unsaturated = kp * e
+    assert m.integral_torque.tolist() == [10.0, 0.0]   # clamped at 0.5 * strength, ki = 0 stays 0
+    # Error reversed: the muscle pushes back at once (an unclamped integral of
+    # 50 * 40 s = 2000 N m would have held it saturated the wrong way for ages).
+    assert m.compute(np.array([-0.2, 0.0]), np.zeros(2), np.zeros(2))[0] < 0
+    # Damping acts on the measured velocity only.
+    m.reset()
+    assert m.compute(np.zeros(2), np.zeros(2), np.array([1.0, -2.0])).tolist() == [-5.0, 2.0]
