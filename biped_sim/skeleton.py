@@ -289,11 +289,6 @@ class Skeleton:
             p.stepSimulation(physicsClientId=cid)
         self._read_all()
 
-    def step_passive(self, steps: int = 1) -> None:
-        """Physics steps with no muscle torque (benchmark baseline)."""
-        for _ in range(steps):
-            p.stepSimulation(physicsClientId=self.client)
-
     def ground_contact_links(self) -> set[int]:
         points = p.getContactPoints(self.robot, self.plane, physicsClientId=self.client)
         return {pt[3] for pt in points}
