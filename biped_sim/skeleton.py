@@ -257,9 +257,17 @@ class Skeleton:
     # ---------------------------------------------------------------- running
     def restore(self) -> None:
         """Back to the saved standing state (cheap: no rebuild)."""
-        p.restoreState(self._state, physicsClientId=self.client)
-        # Contact points otherwise still describe the previous episode's last step.
-        p.performCollisionDetection(physicsClientId=self.client)
+        cid = self.client
+        # restoreState keeps Bullet's persistent contact manifolds (and their
+        # warm-start impulses) from the previous episode's last step, which made
+        # an episode depend on the one before it.  Moving the skeleton far away
+        # for one collision pass empties them; then the saved state comes back.
+        p.restoreState(self._state, physicsClientId=cid)
+        p.resetBasePositionAndOrientation(self.robot, [0.0, 0.0, 1000.0], [0, 0, 0, 1],
+                                          physicsClientId=cid)
+        p.performCollisionDetection(physicsClientId=cid)
+        p.restoreState(self._state, physicsClientId=cid)
+        p.performCollisionDetection(physicsClientId=cid)
         self._read_all()
 
     def refresh(self) -> None:

@@ -85,6 +85,41 @@ def test_same_controller_twice_in_one_process_is_bit_identical(runner):
     assert first == second
 
 
+# Target sequences (degrees) of two evolved genomes: after the first, whose
+# episode ends three steps into a violent move, a reset that kept Bullet's
+# contact manifolds changed the second episode's result.
+VIOLENT = [[-11.3, 39.6, 53.1, 85.2, 75.0, -24.4, 25.6, -8.9, 71.7, 120.4, -10.1],
+           [-11.3, 39.6, 53.1, 7.2, 134.6, -24.4, 25.6, -8.9, 71.7, 120.4, -10.1],
+           [-11.3, 39.6, 53.1, -5.8, 134.6, -24.4, 25.6, -8.9, 71.7, 120.4, -10.1]]
+PROBE = [[14.9, 162.0, 145.6, 12.2, 17.3, 78.8, 94.3, 17.3, 45.0, 19.7, -19.2],
+         [43.2, 186.2, 145.6, 85.0, 132.7, 113.4, 12.2, 10.5, 45.0, 19.7, -10.8]]
+
+
+class Replay:
+    def __init__(self, degrees):
+        self.targets = [np.radians(t) for t in degrees]
+
+    def reset(self):
+        self.k = 0
+
+    def __call__(self, _obs):
+        target = self.targets[min(self.k, len(self.targets) - 1)]
+        self.k += 1
+        return target
+
+
+def test_an_episode_does_not_depend_on_the_one_before():
+    fresh = EpisodeRunner(episode=EpisodeConfig(max_steps=1200))
+    expected = fingerprint(fresh, Replay(PROBE))
+    fresh.close()
+    used = EpisodeRunner(episode=EpisodeConfig(max_steps=1200))
+    try:
+        fingerprint(used, Replay(VIOLENT))
+        assert fingerprint(used, Replay(PROBE)) == expected
+    finally:
+        used.close()
+
+
 def test_same_controller_in_another_process_is_bit_identical(runner):
     here = fingerprint(runner, SineController(runner))
     script = DETERMINISM_SCRIPT.format(root=str(ROOT), test_dir=str(ROOT / "test"))
