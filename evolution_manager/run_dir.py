@@ -68,13 +68,14 @@ class RunDirectory:
     def record_generation(self, population, stats: dict, config: RunConfig) -> None:
         self.stats.write(stats)
         champion = getattr(population, "generation_champion", None) or population.best_genome
+        champion.fitness = champion.fitness if champion.fitness is not None else stats["best_fitness"]
         save_genome(self.champions / f"gen-{stats['generation']:04d}.json",
                     self._deployable(champion, config, stats["generation"]))
 
     def save_checkpoint(self, population) -> Path:
-        # population.generation is the next generation to evaluate; the file is
-        # named after the last complete one.
-        path = self.checkpoints / f"gen-{population.generation - 1:04d}.json"
+        # Named after population.generation, the next generation to evaluate
+        # (gen-0005.json: generations 0-4 are complete), as Population.run does.
+        path = self.checkpoints / f"gen-{population.generation:04d}.json"
         population.save_checkpoint(path)
         return path
 

@@ -15,6 +15,6 @@ class BrainConfig:
             "paper: targets can leave the limits, which the third termination rule "
             "punishes) or exactly onto the limits")
     output_margin: float = setting(
-        0.25, minimum=0.0, maximum=5.0,
+        0.05, minimum=0.0, maximum=5.0,
         doc="with output_map=widened: extra range on each side, as a fraction of the "
             "joint's range of motion")
