@@ -1,0 +1,123 @@
+"""The `evolve` command end to end: graph vs in-process, resume, Ctrl-C, deploy.
+
+These run the real command as a child process (the way a user types it), on a
+tiny population and short episodes, each in its own ROS domain.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from graph_helpers import children_of, domain_for
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--population", "12", "--max-steps", "240", "--workers", "2", "--no-render", "--quiet"]
+
+
+def evolve(tmp_path, *args, domain_offset=10, timeout=240, check=True):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(domain_offset)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "evolution_manager.evolve", "--output-dir", str(tmp_path), *args]
+    done = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    if check:
+        assert done.returncode == 0, done.stdout + done.stderr
+    return done
+
+
+def fitness_rows(run_dir: Path) -> list[tuple]:
+    rows = [json.loads(line) for line in (run_dir / "stats.jsonl").read_text().splitlines()]
+    return [(r["generation"], r["best_fitness"], r["mean_fitness"], r["std_fitness"],
+             r["num_species"], r["species_sizes"], r["termination_reasons"]) for r in rows]
+
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    evolve(out, *TINY, "--generations", "4", "--name", "graph", domain_offset=11)
+    return out / "graph"
+
+
+def test_graph_run_writes_a_complete_run_directory(graph_run):
+    for name in ("config.yaml", "stats.jsonl", "stats.csv", "champion.json"):
+        assert (graph_run / name).is_file(), name
+    assert sorted(p.name for p in (graph_run / "checkpoints").iterdir()) == [
+        f"gen-{g:04d}.json" for g in range(1, 5)]
+    assert len(list((graph_run / "champions").glob("gen-*.json"))) == 4
+    champion = json.loads((graph_run / "champion.json").read_text())
+    assert champion["output_map"]["lower"] and champion["metadata"]["sim_settings"]["episode"]
+
+
+def test_graph_and_in_process_backends_give_bit_identical_runs(graph_run, tmp_path):
+    evolve(tmp_path, *TINY, "--generations", "4", "--name", "inproc", "--backend", "inprocess")
+    assert fitness_rows(tmp_path / "inproc") == fitness_rows(graph_run)
+    assert (tmp_path / "inproc" / "champion.json").read_text() == \
+        (graph_run / "champion.json").read_text()
+
+
+def test_resume_continues_exactly_as_if_uninterrupted(graph_run, tmp_path):
+    evolve(tmp_path, *TINY, "--generations", "2", "--name", "split", "--backend", "inprocess")
+    evolve(tmp_path, "--resume", str(tmp_path / "split"), "--generations", "4", "--workers", "2",
+           "--no-render", "--quiet", "--backend", "inprocess")
+    assert fitness_rows(tmp_path / "split") == fitness_rows(graph_run)
+
+
+def test_ctrl_c_stops_children_and_leaves_a_resumable_checkpoint(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(12)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "evolution_manager.evolve", "--output-dir", str(tmp_path),
+           *TINY, "--generations", "200", "--name", "stopped"]
+    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    checkpoints = tmp_path / "stopped" / "checkpoints"
+    deadline = time.monotonic() + 120
+    while not (checkpoints.exists() and len(list(checkpoints.iterdir())) >= 2):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()
+        time.sleep(0.2)
+    workers = children_of(proc.pid)
+    assert len(workers) == 4, workers  # 2 sims + 2 brains
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, output
+    assert "--resume" in output
+    time.sleep(0.5)
+    assert not [pid for pid in workers if os.path.exists(f"/proc/{pid}")], "children left"
+    done = sorted(p.name for p in checkpoints.iterdir())
+    # Every checkpoint on disk is complete JSON, and resume picks up after the last.
+    for name in done:
+        json.loads((checkpoints / name).read_text())
+    last = int(done[-1][4:8])
+    evolve(tmp_path, "--resume", str(tmp_path / "stopped"), "--generations", str(last + 1),
+           "--workers", "2", "--no-render", "--quiet", domain_offset=12)
+    rows = fitness_rows(tmp_path / "stopped")
+    assert [r[0] for r in rows] == list(range(last + 1))
+
+
+def test_bad_config_is_refused_with_file_and_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("neat:\n  population_size: -3\n")
+    done = evolve(tmp_path, "--config", str(bad), check=False)
+    assert done.returncode == 2
+    assert "bad.yaml" in done.stderr and "neat.population_size" in done.stderr
+    bad.write_text("episode:\n  max_stepz: 10\n")
+    done = evolve(tmp_path, "--config", str(bad), check=False)
+    assert done.returncode == 2 and "episode.max_stepz" in done.stderr
+
+
+def test_deploy_walks_the_champion_through_the_graph_with_its_recorded_distance(graph_run, tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(13)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--genome",
+                           str(graph_run / "champion.json"), "--out", str(tmp_path),
+                           "--render-steps", "30"],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "(identical)" in done.stdout, done.stdout
+    assert (tmp_path / "walk.gif").stat().st_size > 1000
