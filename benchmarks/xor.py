@@ -41,14 +41,15 @@ XOR_INPUTS = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]])
 XOR_TARGETS = np.array([0.0, 1.0, 1.0, 0.0])
 POPULATION = 150
 
-# The NEAT paper's XOR parameters are the library defaults; on top of them the
-# benchmark sets what the paper leaves open or what its own code did (see docs/neat.md).
+# The library defaults are the NEAT paper's parameters; for XOR the benchmark sets, on
+# top of them, what the paper leaves open or states for other settings (docs/neat.md):
 XOR_CONFIG = {
     "population_size": POPULATION,
     "allow_recurrent": False,            # XOR is a feed-forward task
-    "weight_perturb_power": 1.5,
-    "dynamic_threshold": True,
-    "target_species": 10,
+    "add_connection_rate": 0.3,          # the paper's add-link rate for large populations
+    "weight_perturb_power": 2.5,         # NEAT C++ weight_mut_power (the paper gives none)
+    "dynamic_threshold": True,           # NEAT C++/SharpNEAT: steer to a species count
+    "target_species": 20,
 }
 
 PAPER = {"success": 1.0, "mean_evals": 4755, "median_evals": None, "worst_evals": 13459,
@@ -102,7 +103,9 @@ def run_engine(seed: int, max_generations: int = 300, overrides: dict | None = N
             s = evaluator.solution
             return RunResult(True, generation, generation * POPULATION, s.num_hidden(),
                              s.num_enabled(), evolve)
-        evolve += stats["evolve_time"]
+        # engine work = everything but evaluation (statistics, speciation, reproduction),
+        # measured the same way as for neat-python below
+        evolve += stats["wall_time"] - stats["eval_time"]
     return RunResult(False, max_generations, max_generations * POPULATION, None, None, evolve)
 
 
@@ -213,10 +216,12 @@ def run_neat_python(seed: int, max_generations: int = 300) -> RunResult:
         population.run(eval_genomes, max_generations)
     except _Solved:
         pass
+    except neat.CompleteExtinctionException:     # counts as a failed run
+        pass
     total = time.perf_counter() - start
     gens = state["generations"]
-    # evolve time: everything but evaluation, minus the generation 0 set-up is not
-    # included (population built above); the solving generation's reproduction never ran
+    # engine work: everything but evaluation (generation 0 is built above, outside the
+    # clock, as for our engine; the solving generation's reproduction never runs)
     evolve = total - state["eval_time"]
     s = state["solution"]
     if s is None:

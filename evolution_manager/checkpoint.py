@@ -62,6 +62,8 @@ def checkpoint_to_dict(population) -> dict:
         "genomes": [genome_to_dict(g) for g in population.genomes],
         "best_genome": (None if population.best_genome is None
                         else genome_to_dict(population.best_genome)),
+        "generation_champion": (None if population.generation_champion is None
+                                else genome_to_dict(population.generation_champion)),
         "rng": {"python": [version, list(state), gauss],
                 "numpy": population.np_rng.bit_generator.state},
     }
@@ -112,6 +114,9 @@ def checkpoint_from_dict(data: dict, source: str = "<checkpoint>"):
                                                     source)
     best = data["best_genome"]
     population.best_genome = None if best is None else genome_from_dict(best, f"{source} best")
+    champion = data.get("generation_champion")
+    population.generation_champion = (None if champion is None else
+                                      genome_from_dict(champion, f"{source} champion"))
     population.rng = random.Random()
     version, state, gauss = data["rng"]["python"]
     population.rng.setstate((version, tuple(state), gauss))

@@ -42,6 +42,7 @@ class Population:
         self.total_evaluations = 0
         self.next_key = 0
         self.best_genome: Optional[Genome] = None
+        self.generation_champion: Optional[Genome] = None   # best of the last evaluated gen
         self.stall = StallRecord()
         self.tracker = InnovationTracker(next_innovation=0,
                                          next_node_id=num_inputs + 1 + num_outputs)
@@ -117,6 +118,8 @@ class Population:
 
     def _update_best(self) -> None:
         best = max(self.genomes, key=lambda g: g.fitness)   # first of equals: stable
+        self.generation_champion = best.copy()
+        self.generation_champion.metadata = {**best.metadata, "generation": self.generation}
         if self.best_genome is None or best.fitness > self.best_genome.fitness:
             self.best_genome = best.copy()
             self.best_genome.metadata = {**best.metadata, "generation": self.generation}

@@ -24,11 +24,11 @@ from neat_brain.genome import Genome
 
 def compatibility_distance(genome1: Genome, genome2: Genome, config: NeatConfig) -> float:
     genes1, genes2 = genome1.connections, genome2.connections
-    if not genes1 and not genes2:
-        return 0.0
-    max1 = max(genes1) if genes1 else -1
-    max2 = max(genes2) if genes2 else -1
-    excess = disjoint = matching = 0
+    if not genes1 or not genes2:
+        n = max(len(genes1), len(genes2))       # everything is excess
+        return config.compatibility_excess_coefficient * n / (
+            n if n >= config.normalize_min_genes else 1)
+    matching = 0
     weight_difference = 0.0
     # iterate in dict order (not over sets) so float sums are reproducible
     for innovation, gene in genes1.items():
@@ -36,16 +36,14 @@ def compatibility_distance(genome1: Genome, genome2: Genome, config: NeatConfig)
         if mate is not None:
             matching += 1
             weight_difference += abs(gene.weight - mate.weight)
-        elif innovation > max2:
-            excess += 1
-        else:
-            disjoint += 1
-    for innovation in genes2:
-        if innovation not in genes1:
-            if innovation > max1:
-                excess += 1
-            else:
-                disjoint += 1
+    excess = 0
+    if matching != len(genes1) or matching != len(genes2):
+        max1, max2 = max(genes1), max(genes2)
+        if max1 > max2:
+            excess = sum(1 for i in genes1 if i > max2)
+        elif max2 > max1:
+            excess = sum(1 for i in genes2 if i > max1)
+    disjoint = len(genes1) + len(genes2) - 2 * matching - excess
     n = max(len(genes1), len(genes2))
     if n < config.normalize_min_genes:
         n = 1
