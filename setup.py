@@ -57,5 +57,4 @@ setup(
         "test": ["pytest"],
     },
     zip_safe=True,
-    tests_require=["pytest"],
 )

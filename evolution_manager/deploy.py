@@ -125,8 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     genome_path = args.genome or default_genome()
     genome = load_genome(genome_path)
-    print(f"[deploy] {genome_path}: genome {genome.key}, {genome.num_hidden} hidden nodes, "
-          f"{genome.num_enabled} enabled connections")
+    print(f"[deploy] {genome_path}: genome {genome.key}, {genome.num_hidden()} hidden nodes, "
+          f"{genome.num_enabled()} enabled connections")
     summary = run_through_graph(genome_path, max_steps=args.max_steps)
     recorded = genome.fitness
     print(f"[deploy] through the graph: distance {summary['fitness']:.4f} m in {summary['steps']} "
