@@ -24,6 +24,15 @@ from neat_brain.genome import Genome
 
 def compatibility_distance(genome1: Genome, genome2: Genome, config: NeatConfig) -> float:
     genes1, genes2 = genome1.connections, genome2.connections
+    return _distance(genes1, _max_innovation(genes1), genes2, _max_innovation(genes2), config)
+
+
+def _max_innovation(genes: dict) -> int:
+    return max(genes) if genes else -1
+
+
+def _distance(genes1: dict, max1: int, genes2: dict, max2: int, config: NeatConfig) -> float:
+    """Compatibility distance with the highest innovations precomputed (speciation hot path)."""
     if not genes1 or not genes2:
         n = max(len(genes1), len(genes2))       # everything is excess
         return config.compatibility_excess_coefficient * n / (
@@ -31,14 +40,14 @@ def compatibility_distance(genome1: Genome, genome2: Genome, config: NeatConfig)
     matching = 0
     weight_difference = 0.0
     # iterate in dict order (not over sets) so float sums are reproducible
+    get = genes2.get
     for innovation, gene in genes1.items():
-        mate = genes2.get(innovation)
+        mate = get(innovation)
         if mate is not None:
             matching += 1
             weight_difference += abs(gene.weight - mate.weight)
     excess = 0
     if matching != len(genes1) or matching != len(genes2):
-        max1, max2 = max(genes1), max(genes2)
         if max1 > max2:
             excess = sum(1 for i in genes1 if i > max2)
         elif max2 > max1:
@@ -95,14 +104,21 @@ class SpeciesSet:
             if species.members:
                 species.representative = rng.choice(species.members)
             species.members = []
+        # (species, representative genes, their highest innovation), in species order
+        reps = [(s, s.representative.connections, _max_innovation(s.representative.connections))
+                for s in self.species.values()]
+        threshold = self.threshold
         for genome in genomes:
-            for species in self.species.values():
-                if compatibility_distance(genome, species.representative,
-                                          config) < self.threshold:
+            genes = genome.connections
+            top = _max_innovation(genes)
+            for species, rep_genes, rep_top in reps:
+                if _distance(genes, top, rep_genes, rep_top, config) < threshold:
                     species.members.append(genome)
                     break
             else:
-                self.new_species(generation, genome).members.append(genome)
+                species = self.new_species(generation, genome)
+                species.members.append(genome)
+                reps.append((species, genes, top))
         self.species = {k: s for k, s in self.species.items() if s.members}
 
     def adjust_threshold(self, config: NeatConfig) -> None:
