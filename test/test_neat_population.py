@@ -109,6 +109,9 @@ def test_resume_continues_exactly(tmp_path, config, fitness, inputs):
     assert genome_dicts(resumed) == genome_dicts(straight)
     assert genome_to_dict(resumed.best_genome) == genome_to_dict(straight.best_genome)
     assert resumed.rng.getstate() == straight.rng.getstate()
+    assert genome_to_dict(resumed.generation_champion) == genome_to_dict(
+        straight.generation_champion)
+    assert resumed.generation_champion.metadata["generation"] == 9
 
 
 def test_stats_rows_have_the_contract_keys(tmp_path):
