@@ -119,9 +119,10 @@ class NeatConfig:
         if self.threshold_min > self.compatibility_threshold and self.dynamic_threshold:
             raise ConfigError(source, key("threshold_min"),
                               "a value <= compatibility_threshold", self.threshold_min)
-        if self.stall_keep_species < 1:
-            raise ConfigError(source, key("stall_keep_species"), "a value >= 1",
-                              self.stall_keep_species)
+        if self.kmeans_species > self.population_size:
+            raise ConfigError(source, key("kmeans_species"),
+                              f"at most population_size ({self.population_size}) clusters",
+                              self.kmeans_species)
 
     # ---------------------------------------------------------------- helpers
     @classmethod

@@ -72,6 +72,7 @@ def test_default_yaml_holds_every_key_with_defaults():
     ("initial_population: grown\n", "initial_population"),
     ("allow_recurrent: 1\n", "allow_recurrent"),
     ("survival_threshold: 0\n", "survival_threshold"),
+    ("population_size: 10\nkmeans_species: 11\n", "kmeans_species"),
 ])
 def test_bad_config_is_refused_at_load(tmp_path, text, key):
     path = tmp_path / "neat.yaml"
