@@ -7,7 +7,7 @@ seed: 1
 episode:
   max_steps: 1200          # 20 s at 60 Hz (the paper: 10,000 = 166.7 s)
 neat:
-  population_size: 60
+  population_size: 120
   initial_population: random
   initial_speciation: kmeans
   kmeans_species: 6
@@ -15,4 +15,4 @@ neat:
   dynamic_threshold: true
   target_species: 6
 run:
-  generations: 15
+  generations: 40
