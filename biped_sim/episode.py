@@ -52,9 +52,39 @@ class EpisodeResult:
     right_x: float    # R_x at the end (m)
     distance: float   # centre-of-mass x travelled (m)
     sim_time: float   # s
+    gait_steps: int = 0             # alternating touchdowns (left, right, left, ...)
+    mean_step_length: float = 0.0   # mean forward distance between them (m)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+class GaitCounter:
+    """Counts alternating steps: a touchdown (flag -1 -> +1) of the other foot than last.
+
+    A step's length is how far forward the new touchdown lands from the previous
+    one; the same foot landing twice (a hop, a shuffle) is not a step.
+    """
+
+    def __init__(self, flags: np.ndarray):
+        self.previous = flags.copy()
+        self.last_foot: int | None = None
+        self.last_x = 0.0
+        self.steps = 0
+        self.total_length = 0.0
+
+    def update(self, flags: np.ndarray, feet_x: np.ndarray) -> None:
+        for foot in (0, 1):
+            if flags[foot] > 0 > self.previous[foot]:
+                x = float(feet_x[foot])
+                if self.last_foot is not None and foot != self.last_foot:
+                    self.steps += 1
+                    self.total_length += x - self.last_x
+                self.last_foot, self.last_x = foot, x
+        self.previous = flags.copy()
+
+    def mean_length(self) -> float:
+        return self.total_length / self.steps if self.steps else 0.0
 
 
 class EpisodeRunner:
@@ -92,6 +122,7 @@ class EpisodeRunner:
         self._start_feet_x = None
         self._start_com_x = None
         self.observation = self._observe()
+        self._gait = GaitCounter(self.observation.flags)
         return self.observation
 
     def step(self, targets) -> Observation:
@@ -104,6 +135,7 @@ class EpisodeRunner:
         self.skeleton.step(self.muscles, targets)
         self.step_count += 1
         self.observation = self._observe()
+        self._gait.update(self.observation.flags, self.observation.feet_x)
         self._check_termination()
         return self.observation
 
@@ -122,7 +154,8 @@ class EpisodeRunner:
             fitness=max(max(left_x, right_x), self.episode.fitness_eps),
             steps=self.step_count, reason=self.reason or "", left_x=left_x, right_x=right_x,
             distance=float(self.observation.com[0] - self._start_com_x),
-            sim_time=self.step_count * self.control_dt)
+            sim_time=self.step_count * self.control_dt, gait_steps=self._gait.steps,
+            mean_step_length=self._gait.mean_length())
 
     def close(self) -> None:
         self.skeleton.close()

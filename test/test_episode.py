@@ -213,3 +213,19 @@ def test_extra_inputs_follow_the_flags():
         assert obs.inputs[2] == obs.torso_pitch and obs.inputs[4] == obs.com[2]
         assert np.array_equal(obs.inputs[5:], obs.joint_angles)
         assert abs(obs.inputs[3]) < 0.5
+
+
+def test_gait_counter_counts_alternating_touchdowns_only():
+    from biped_sim.episode import GaitCounter
+    up, left, right, both = (np.array(f) for f in ([-1., -1.], [1., -1.], [-1., 1.], [1., 1.]))
+    gait = GaitCounter(both)
+    # flags and feet_x are [left, right]
+    sequence = [(right, [0.0, 0.0]), (both, [0.4, 0.0]),   # left lands at 0.4: first touchdown
+                (left, [0.4, 0.0]), (both, [0.4, 0.9]),    # right at 0.9: a step of 0.5
+                (right, [0.4, 0.9]), (both, [1.3, 0.9]),   # left at 1.3: a step of 0.4
+                (right, [1.3, 0.9]), (both, [1.4, 0.9])]   # left again: a shuffle, no step
+    for flags, feet_x in sequence:
+        gait.update(flags, np.array(feet_x))
+    assert gait.steps == 2 and gait.mean_length() == pytest.approx(0.45)
+    gait.update(up, np.array([0.7, 1.3]))
+    assert gait.steps == 2
