@@ -121,3 +121,20 @@ def test_deploy_walks_the_champion_through_the_graph_with_its_recorded_distance(
     assert done.returncode == 0, done.stdout + done.stderr
     assert "(identical)" in done.stdout, done.stdout
     assert (tmp_path / "walk.gif").stat().st_size > 1000
+
+
+def test_external_workers_started_elsewhere_on_the_domain(graph_run, tmp_path, monkeypatch):
+    """Pairs started by someone else (here: this test) on the same ROS domain."""
+    from evolution_manager.workers import WorkerPair, stop_all
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_for(11)))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    pairs = [WorkerPair("/ext0"), WorkerPair("/ext1")]
+    try:
+        for pair in pairs:
+            pair.start()
+        evolve(tmp_path, *TINY, "--generations", "4", "--name", "external",
+               "--external-workers", "/ext0,/ext1", domain_offset=11)
+        assert all(pair.alive() for pair in pairs), "evolve must not stop workers it did not start"
+    finally:
+        stop_all(pairs)
+    assert fitness_rows(tmp_path / "external") == fitness_rows(graph_run)

@@ -92,3 +92,23 @@ def test_colcon_build_installs_what_ros2_run_finds(tmp_path):
     deploy = ros2_run_lookup([prefix], "evolution_manager", "deploy")
     done = run_installed(deploy, "--help", pythonpath=site_packages(prefix))
     assert done.returncode == 0 and "--genome" in done.stdout, done.stderr
+
+
+def test_launch_file_is_valid_python_using_the_installed_names():
+    source = (ROOT / "launch" / "walk.launch.py").read_text()
+    compile(source, "walk.launch.py", "exec")
+    assert 'package="biped_sim", executable="sim"' in source
+    assert 'package="neat_brain", executable="brain"' in source
+
+
+def test_readme_documents_every_topic_and_service_with_its_type():
+    from msg_config.interface import QOS_PROFILES, SERVICES, TOPICS
+    readme = (ROOT / "README.md").read_text()
+    rows = {line.split("|")[1].strip(" `").replace(" (service)", "").strip("`"): line
+            for line in readme.splitlines() if line.startswith("| `")}
+    for endpoint in list(TOPICS.values()) + list(SERVICES.values()):
+        assert endpoint.name in rows, f"{endpoint.name} is not in the README's table"
+        assert f"`{endpoint.type}`" in rows[endpoint.name], endpoint.name
+        if endpoint.qos:
+            spec = QOS_PROFILES[endpoint.qos]
+            assert f"depth {spec.depth}" in rows[endpoint.name], endpoint.name

@@ -1,0 +1,107 @@
+"""Curate finished runs of one experiment into a small, committable results folder.
+
+    python -m evolution_manager.results runs/paper_exp1-seed* --out results/paper_exp1
+
+Writes, for the runs of one experiment (one run per seed):
+    config.yaml            the experiment's configuration (of the first run)
+    seed<N>/stats.jsonl    per-generation statistics, stats.csv alongside
+    seed<N>/champion.json  that seed's champion genome
+    fitness.png            best and mean fitness per generation, band over seeds
+    species.png            species sizes of the best seed (stacked)
+    network.png            the best champion's network
+    walk.png, walk.gif     the best champion's walking sequence
+    table.md, table.json   one row per seed (the README's results table)
+Each champion's episode is replayed in-process to report what it does: distance,
+steps survived, termination reason, alternating steps and their mean length.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from evolution_manager.biped_task import controller_for, make_runner
+from evolution_manager.run_config import load_run_config, override
+from evolution_manager.statistics import read_stats
+from neat_brain.genome import load_genome
+
+
+def replay(run_dir: Path) -> dict:
+    config = load_run_config(run_dir / "config.yaml")
+    champion = load_genome(run_dir / "champion.json")
+    runner = make_runner(config)
+    try:
+        result = runner.run(controller_for(champion, config)).to_dict()
+    finally:
+        runner.close()
+    stats = read_stats(run_dir)
+    return {"run": run_dir.name, "seed": config.seed, "distance_m": result["fitness"],
+            "steps": result["steps"], "sim_time_s": result["sim_time"],
+            "reason": result["reason"], "generations": len(stats),
+            "wall_time_s": sum(r["wall_time"] for r in stats),
+            "hidden_nodes": champion.num_hidden(), "enabled_connections": champion.num_enabled(),
+            "gait_steps": result["gait_steps"], "mean_step_length_m": result["mean_step_length"],
+            "champion_generation": champion.metadata.get("generation")}
+
+
+def table_markdown(rows: list[dict]) -> str:
+    head = ("| seed | best distance (m) | steps survived | ended by | generations | wall time | "
+            "hidden nodes | enabled conns | steps taken | mean step length (m) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n")
+    lines = [f"| {r['seed']} | {r['distance_m']:.3f} | {r['steps']} ({r['sim_time_s']:.1f} s) | "
+             f"{r['reason']} | {r['generations']} | {r['wall_time_s'] / 60:.1f} min | "
+             f"{r['hidden_nodes']} | {r['enabled_connections']} | {r['gait_steps']} | "
+             f"{r['mean_step_length_m']:.3f} |" for r in rows]
+    return head + "\n".join(lines) + "\n"
+
+
+def curate(run_dirs: list[Path], out: Path, render_steps: int = 1200) -> list[dict]:
+    from biped_sim.render import render_episode
+    from evolution_manager.plots import plot_fitness, plot_species
+    from neat_brain.draw import draw_network
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [replay(run) for run in run_dirs]
+    shutil.copy(run_dirs[0] / "config.yaml", out / "config.yaml")
+    for run, row in zip(run_dirs, rows):
+        seed_dir = out / f"seed{row['seed']}"
+        seed_dir.mkdir(exist_ok=True)
+        for name in ("stats.jsonl", "stats.csv", "champion.json"):
+            shutil.copy(run / name, seed_dir / name)
+    best_index = max(range(len(rows)), key=lambda i: rows[i]["distance_m"])
+    best = run_dirs[best_index]
+    plot_fitness({f"seed {r['seed']}": run for r, run in zip(rows, run_dirs)}, out / "fitness.png",
+                 title=f"{out.name}: fitness over {len(rows)} seeds")
+    plot_species(read_stats(best), out / "species.png",
+                 title=f"{out.name}, seed {rows[best_index]['seed']}: species")
+    champion = load_genome(best / "champion.json")
+    draw_network(champion, out / "network.png",
+                 title=f"{out.name} champion (seed {rows[best_index]['seed']})")
+    config = load_run_config(best / "config.yaml")
+    short = override(config, **{"episode.max_steps": min(config.episode.max_steps, render_steps)})
+    runner = make_runner(short)
+    try:
+        render_episode(runner, controller_for(champion, short), out)
+    finally:
+        runner.close()
+    (out / "table.json").write_text(json.dumps(rows, indent=1) + "\n")
+    (out / "table.md").write_text(table_markdown(rows))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="results", description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="run directories (one per seed)")
+    parser.add_argument("--out", type=Path, required=True, help="results/<experiment>")
+    parser.add_argument("--render-steps", type=int, default=1200)
+    args = parser.parse_args(argv)
+    rows = curate(sorted(args.runs), args.out, args.render_steps)
+    print(table_markdown(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
