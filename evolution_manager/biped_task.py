@@ -68,8 +68,19 @@ def paper_fitness(left_x: float, right_x: float, eps: float) -> float:
     return max(max(float(left_x), float(right_x)), float(eps))
 
 
+def gait_fitness(summary: dict, config) -> float:
+    """COM distance + a bonus per alternating step + a bonus for surviving (section 6.1)."""
+    fit = config.fitness
+    alive = int(summary["steps"]) / config.episode.max_steps
+    score = (max(float(summary["distance"]), 0.0) + fit.step_bonus * int(summary["gait_steps"])
+             + fit.survival_bonus * alive)
+    return max(score, config.episode.fitness_eps)
+
+
 def score_summary(summary: dict, config) -> float:
-    """Fitness of an episode from what the sim reports (graph backend)."""
+    """Fitness of an episode from what the sim reports (both backends score with this)."""
+    if config.fitness.mode == "gait":
+        return gait_fitness(summary, config)
     return paper_fitness(summary["left_x"], summary["right_x"], config.episode.fitness_eps)
 
 

@@ -56,12 +56,25 @@ class GraphSettings:
 
 
 @dataclass(frozen=True)
+class FitnessConfig:
+    mode: str = setting(
+        "paper", choices=("paper", "gait"),
+        doc="paper: max(max(L_x, R_x), eps); gait (the paper's future work, section 6.1): "
+            "centre-of-mass distance (a foot flung forward earns nothing) + step_bonus per "
+            "alternating step + survival_bonus * steps survived / max_steps")
+    step_bonus: float = setting(0.1, minimum=0.0, doc="gait mode: metres credited per alternating step")
+    survival_bonus: float = setting(1.0, minimum=0.0,
+                                    doc="gait mode: metres credited for surviving the whole episode")
+
+
+@dataclass(frozen=True)
 class RunConfig:
     seed: int = setting(1, minimum=0, doc="seeds NEAT; the physics is deterministic")
     sim: SimConfig = field(default_factory=SimConfig)
     episode: EpisodeConfig = field(default_factory=EpisodeConfig)
     inputs: InputsConfig = field(default_factory=InputsConfig)
     brain: BrainConfig = field(default_factory=BrainConfig)
+    fitness: FitnessConfig = field(default_factory=FitnessConfig)
     neat: NeatConfig = field(default_factory=NeatConfig)
     run: RunSettings = field(default_factory=RunSettings)
     graph: GraphSettings = field(default_factory=GraphSettings)

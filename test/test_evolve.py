@@ -138,3 +138,15 @@ def test_external_workers_started_elsewhere_on_the_domain(graph_run, tmp_path, m
     finally:
         stop_all(pairs)
     assert fitness_rows(tmp_path / "external") == fitness_rows(graph_run)
+
+
+def test_fitness_modes_score_the_same_summary_as_documented():
+    from evolution_manager.biped_task import score_summary
+    from evolution_manager.run_config import RunConfig, override
+    summary = {"left_x": 0.9, "right_x": 1.2, "distance": 0.8, "steps": 5000, "gait_steps": 6}
+    paper = RunConfig()
+    assert score_summary(summary, paper) == 1.2
+    assert score_summary({**summary, "left_x": -1.0, "right_x": -2.0}, paper) == 1e-6
+    gait = override(paper, **{"fitness.mode": "gait"})
+    assert score_summary(summary, gait) == pytest.approx(0.8 + 0.1 * 6 + 1.0 * 0.5)
+    assert score_summary({**summary, "distance": -3.0, "gait_steps": 0, "steps": 0}, gait) == 1e-6
