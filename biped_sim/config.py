@@ -95,6 +95,10 @@ class EpisodeConfig:
     target_out_of_limits: TargetLimitsRule = setting(default_factory=TargetLimitsRule,
                                                      doc="termination rule")
     fall: FallRule = setting(default_factory=FallRule, doc="termination rule")
+    min_step_length: float = setting(
+        0.1, minimum=0.0, doc="a touchdown counts as a step (gait statistics, the 'gait' "
+                              "fitness) only if it lands this far (m) ahead of the other "
+                              "foot's last touchdown: shuffling and foot chatter are no steps")
 
     def only_rules(self, *names: str) -> "EpisodeConfig":
         """A copy with every early-termination rule off except ``names``."""

@@ -63,10 +63,12 @@ class GaitCounter:
     """Counts alternating steps: a touchdown (flag -1 -> +1) of the other foot than last.
 
     A step's length is how far forward the new touchdown lands from the previous
-    one; the same foot landing twice (a hop, a shuffle) is not a step.
+    one; the same foot landing twice (a hop) is not a step, and neither is a
+    touchdown less than ``min_length`` ahead (shuffling, contact chatter).
     """
 
-    def __init__(self, flags: np.ndarray):
+    def __init__(self, flags: np.ndarray, min_length: float = 0.0):
+        self.min_length = min_length
         self.previous = flags.copy()
         self.last_foot: int | None = None
         self.last_x = 0.0
@@ -77,10 +79,12 @@ class GaitCounter:
         for foot in (0, 1):
             if flags[foot] > 0 > self.previous[foot]:
                 x = float(feet_x[foot])
-                if self.last_foot is not None and foot != self.last_foot:
+                if self.last_foot is None or foot == self.last_foot:
+                    self.last_foot, self.last_x = foot, x
+                elif x - self.last_x >= self.min_length:
                     self.steps += 1
                     self.total_length += x - self.last_x
-                self.last_foot, self.last_x = foot, x
+                    self.last_foot, self.last_x = foot, x
         self.previous = flags.copy()
 
     def mean_length(self) -> float:
@@ -122,7 +126,7 @@ class EpisodeRunner:
         self._start_feet_x = None
         self._start_com_x = None
         self.observation = self._observe()
-        self._gait = GaitCounter(self.observation.flags)
+        self._gait = GaitCounter(self.observation.flags, self.episode.min_step_length)
         return self.observation
 
     def step(self, targets) -> Observation:

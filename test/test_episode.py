@@ -229,3 +229,20 @@ def test_gait_counter_counts_alternating_touchdowns_only():
     assert gait.steps == 2 and gait.mean_length() == pytest.approx(0.45)
     gait.update(up, np.array([0.7, 1.3]))
     assert gait.steps == 2
+
+
+def test_gait_counter_ignores_shuffles_shorter_than_the_minimum():
+    from biped_sim.episode import GaitCounter
+    left, right, both = (np.array(f) for f in ([1., -1.], [-1., 1.], [1., 1.]))
+    gait = GaitCounter(both, min_length=0.1)
+    x = [0.0, 0.0]
+    for k in range(20):  # the feet chatter forward by 2 cm at a time
+        foot = k % 2
+        gait.update(right if foot == 0 else left, np.array(x))
+        x[foot] += 0.02 if k else 0.0
+        x[foot] = max(x) + 0.02
+        gait.update(both, np.array(x))
+    assert gait.steps == 0
+    gait.update(left, np.array(x))
+    gait.update(both, np.array([x[0], x[0] + 0.3]))  # a real step: the right foot 0.3 m ahead
+    assert gait.steps == 1 and gait.mean_length() == pytest.approx(0.3)
