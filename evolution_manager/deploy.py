@@ -36,7 +36,16 @@ def default_genome() -> Path:
 
 def sim_settings_parameters(genome) -> dict:
     from msg_config.ros import flatten
-    return flatten(genome.metadata.get("sim_settings", {}))
+    settings = dict(genome.metadata.get("sim_settings", {}))
+    settings.pop("fitness", None)  # scored by the manager, not a sim setting
+    return flatten(settings)
+
+
+def recorded_settings(genome):
+    """The RunConfig the genome was evolved under (its sim, episode, inputs, fitness)."""
+    from evolution_manager.run_config import run_config_from_dict
+    return run_config_from_dict(dict(genome.metadata.get("sim_settings", {})),
+                                source="the genome's metadata.sim_settings")
 
 
 def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: float = 600.0,
@@ -103,13 +112,9 @@ def _one_episode(node, executor, namespace, ros_contract, timeout_s, pair) -> di
 def render(genome_path: Path, out_dir: Path, max_steps: int) -> dict:
     from biped_sim.render import render_episode
     from evolution_manager.biped_task import controller_for, make_runner
-    from evolution_manager.run_config import RunConfig, run_config_from_dict
     genome = load_genome(genome_path)
-    settings = dict(genome.metadata.get("sim_settings", {}))
-    settings.setdefault("episode", {})
-    settings["episode"] = {**settings["episode"], "max_steps": max_steps}
-    config = run_config_from_dict({**settings}, source=str(genome_path))
-    assert isinstance(config, RunConfig)
+    from evolution_manager.run_config import override
+    config = override(recorded_settings(genome), **{"episode.max_steps": max_steps})
     runner = make_runner(config)
     return render_episode(runner, controller_for(genome, config), out_dir)
 
@@ -128,12 +133,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"[deploy] {genome_path}: genome {genome.key}, {genome.num_hidden()} hidden nodes, "
           f"{genome.num_enabled()} enabled connections")
     summary = run_through_graph(genome_path, max_steps=args.max_steps)
+    from evolution_manager.biped_task import score_summary
+    config = recorded_settings(genome)
+    score = score_summary(summary, config)
+    print(f"[deploy] through the graph: distance {summary['fitness']:.4f} m "
+          f"(max(L_x, R_x); centre of mass {summary['distance']:.4f} m) in {summary['steps']} "
+          f"steps ({summary['sim_time']:.1f} s), ended by {summary['reason']}; "
+          f"{summary['gait_steps']} alternating steps of {summary['mean_step_length']:.3f} m")
     recorded = genome.fitness
-    print(f"[deploy] through the graph: distance {summary['fitness']:.4f} m in {summary['steps']} "
-          f"steps ({summary['steps'] / 60:.1f} s), ended by {summary['reason']}")
     if recorded is not None and args.max_steps is None:
-        same = "identical" if float(summary["fitness"]) == float(recorded) else "DIFFERENT"
-        print(f"[deploy] recorded during evolution: {recorded:.4f} m ({same})")
+        same = "identical" if score == float(recorded) else "DIFFERENT"
+        print(f"[deploy] fitness ({config.fitness.mode}) {score:.6f}; recorded during evolution: "
+              f"{recorded:.6f} ({same})")
     if not args.no_render:
         args.out.mkdir(parents=True, exist_ok=True)
         steps = min(args.render_steps, int(summary["steps"]))

@@ -87,7 +87,8 @@ class RunDirectory:
         # What the sim must be set to for this genome's recorded distance to replay.
         deployed.metadata["sim_settings"] = {"sim": to_mapping(config.sim),
                                              "episode": to_mapping(config.episode),
-                                             "inputs": to_mapping(config.inputs)}
+                                             "inputs": to_mapping(config.inputs),
+                                             "fitness": to_mapping(config.fitness)}
         return deployed
 
     # ----------------------------------------------------------------- end

@@ -150,3 +150,12 @@ def test_fitness_modes_score_the_same_summary_as_documented():
     gait = override(paper, **{"fitness.mode": "gait"})
     assert score_summary(summary, gait) == pytest.approx(0.8 + 0.1 * 6 + 1.0 * 0.5)
     assert score_summary({**summary, "distance": -3.0, "gait_steps": 0, "steps": 0}, gait) == 1e-6
+
+
+def test_make_deploy_replays_the_shipped_champion_identically(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(14)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--no-render"],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "(identical)" in done.stdout, done.stdout
