@@ -44,7 +44,8 @@ def replay(run_dir: Path) -> dict:
             "wall_time_s": sum(r["wall_time"] for r in stats),
             "hidden_nodes": champion.num_hidden(), "enabled_connections": champion.num_enabled(),
             "gait_steps": result["gait_steps"], "mean_step_length_m": result["mean_step_length"],
-            "champion_generation": champion.metadata.get("generation")}
+            "champion_generation": next((r["generation"] for r in stats
+                                         if r["best_fitness"] >= champion.fitness), None)}
 
 
 def table_markdown(rows: list[dict]) -> str:

@@ -94,7 +94,8 @@ class RunDirectory:
     # ----------------------------------------------------------------- end
 
     def finish(self, population, config: RunConfig, say=print) -> Path:
-        champion = self._deployable(population.best_genome, config, population.generation - 1)
+        best = population.best_genome
+        champion = self._deployable(best, config, best.metadata.get("generation", population.generation - 1))
         path = save_genome(self.path / "champion.json", champion)
         say(f"[evolve] champion: {path} (fitness {champion.fitness})")
         if config.run.render:

@@ -8,6 +8,9 @@ episode:
     grace_steps: 6           # 0.1 s: foot contact flickers at heel strike
   feet_behind:
     warmup_steps: 60         # 1 s to get going
+  fall:                      # only the feet may touch the ground: no knee-walking or crawling
+    bodies: [torso, head, left_upper_arm, left_forearm, right_upper_arm, right_forearm,
+             left_thigh, left_shank, right_thigh, right_shank]
 inputs:
   extra: [torso_pitch, torso_pitch_velocity]   # balance needs to feel the tilt
 fitness:
