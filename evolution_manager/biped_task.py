@@ -69,11 +69,19 @@ def paper_fitness(left_x: float, right_x: float, eps: float) -> float:
 
 
 def gait_fitness(summary: dict, config) -> float:
-    """COM distance + a bonus per alternating step + a bonus for surviving (section 6.1)."""
+    """Stepped COM distance + a bonus per alternating step + one for surviving (section 6.1).
+
+    The distance is weighted by stepping = min(1, steps * nominal / distance): a
+    walker with an alternating step per nominal_step_length keeps all of it, a
+    hopper or slider only unstepped_weight of it.
+    """
     fit = config.fitness
+    distance = max(float(summary["distance"]), 0.0)
+    steps = int(summary["gait_steps"])
+    stepping = min(1.0, steps * fit.nominal_step_length / max(distance, fit.nominal_step_length))
+    weight = fit.unstepped_weight + (1.0 - fit.unstepped_weight) * stepping
     alive = int(summary["steps"]) / config.episode.max_steps
-    score = (max(float(summary["distance"]), 0.0) + fit.step_bonus * int(summary["gait_steps"])
-             + fit.survival_bonus * alive)
+    score = distance * weight + fit.step_bonus * steps + fit.survival_bonus * alive
     return max(score, config.episode.fitness_eps)
 
 

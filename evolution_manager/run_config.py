@@ -60,9 +60,16 @@ class FitnessConfig:
     mode: str = setting(
         "paper", choices=("paper", "gait"),
         doc="paper: max(max(L_x, R_x), eps); gait (the paper's future work, section 6.1): "
-            "centre-of-mass distance (a foot flung forward earns nothing) + step_bonus per "
-            "alternating step + survival_bonus * steps survived / max_steps")
+            "centre-of-mass distance (a foot flung forward earns nothing) weighted by how much "
+            "of it was covered in alternating steps, + step_bonus per alternating step + "
+            "survival_bonus * steps survived / max_steps")
     step_bonus: float = setting(0.1, minimum=0.0, doc="gait mode: metres credited per alternating step")
+    nominal_step_length: float = setting(
+        0.5, exclusive_minimum=0.0,
+        doc="gait mode: distance counts in full when there is an alternating step per this "
+            "many metres (m); hopping or sliding with no steps keeps only unstepped_weight")
+    unstepped_weight: float = setting(0.2, minimum=0.0, maximum=1.0,
+                                      doc="gait mode: share of the distance kept with no steps")
     survival_bonus: float = setting(1.0, minimum=0.0,
                                     doc="gait mode: metres credited for surviving the whole episode")
 

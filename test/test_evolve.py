@@ -148,7 +148,10 @@ def test_fitness_modes_score_the_same_summary_as_documented():
     assert score_summary(summary, paper) == 1.2
     assert score_summary({**summary, "left_x": -1.0, "right_x": -2.0}, paper) == 1e-6
     gait = override(paper, **{"fitness.mode": "gait"})
+    # 6 steps cover 0.8 m fully (one per 0.5 m would be enough): 0.8 + 6 x 0.1 + half alive
     assert score_summary(summary, gait) == pytest.approx(0.8 + 0.1 * 6 + 1.0 * 0.5)
+    hopper = {**summary, "distance": 10.0, "gait_steps": 4}   # 4 steps for 10 m: 20 % stepped
+    assert score_summary(hopper, gait) == pytest.approx(10.0 * (0.2 + 0.8 * 0.2) + 0.4 + 0.5)
     assert score_summary({**summary, "distance": -3.0, "gait_steps": 0, "steps": 0}, gait) == 1e-6
 
 

@@ -5,7 +5,7 @@ seed: 1
 episode:
   max_steps: 2400            # 40 s while evolving (the goal is 10,000; see README)
   both_feet_off:
-    grace_steps: 6           # 0.1 s: foot contact flickers at heel strike
+    grace_steps: 3           # 50 ms: contact flickers at heel strike (longer lets it hop)
   feet_behind:
     warmup_steps: 60         # 1 s to get going
   fall:                      # only the feet may touch the ground: no knee-walking or crawling
@@ -14,7 +14,7 @@ episode:
 inputs:
   extra: [torso_pitch, torso_pitch_velocity]   # balance needs to feel the tilt
 fitness:
-  mode: gait                 # COM distance + alternating steps + survival
+  mode: gait                 # stepped COM distance + alternating steps + survival
 brain:
   output_map: limits         # targets inside the joint limits: rule 3 never fires
 neat:
