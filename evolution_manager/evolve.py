@@ -39,6 +39,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--external-workers", nargs="?", const="", metavar="NS[,NS...]",
                         help="use sim/brain pairs already running on this ROS domain "
                              "(all that are found, or the listed namespaces)")
+    parser.add_argument("--separate-processes", action="store_true",
+                        help="start each worker's sim and brain as two processes (default: "
+                             "one process per pair, the two nodes composed)")
     parser.add_argument("--output-dir", help="parent folder of run directories (default: runs)")
     parser.add_argument("--name", help="run directory name")
     parser.add_argument("--no-render", action="store_true", help="skip the champion's pictures")
@@ -96,7 +99,8 @@ def _clock(seconds: float) -> str:
 class GraphBackend:
     """rclpy, the manager node, W spawned (or external) worker pairs, the evaluator."""
 
-    def __init__(self, config: RunConfig, external: str | None, log_dir: Path, say):
+    def __init__(self, config: RunConfig, external: str | None, log_dir: Path, say,
+                 composed: bool = True):
         import rclpy
         from evolution_manager.graph_evaluator import GraphEvaluator, discover_worker_namespaces
         from evolution_manager.workers import WorkerPair
@@ -117,10 +121,12 @@ class GraphBackend:
         else:
             count = config.run.workers or os.cpu_count() or 1
             namespaces = [f"/{config.graph.namespace_prefix}{k}" for k in range(count)]
-            self.pairs = [WorkerPair(ns, log_dir=log_dir) for ns in namespaces]
+            self.pairs = [WorkerPair(ns, log_dir=log_dir, composed=composed) for ns in namespaces]
             for pair in self.pairs:
                 pair.start()
-            say(f"[evolve] started {count} worker pair(s) (sim + brain) in {', '.join(namespaces)}")
+            how = "composed in one process each" if composed else "two processes each"
+            say(f"[evolve] started {count} worker pair(s) (sim + brain, {how}) in "
+                f"{', '.join(namespaces)}")
         self.evaluator = GraphEvaluator(self.node, config, namespaces, self.pairs, log=say)
 
     def evaluate(self, genomes):
@@ -153,7 +159,8 @@ def make_backend(config: RunConfig, args, run: RunDirectory, say):
         from evolution_manager.biped_task import InProcessEvaluator
         say(f"[evolve] in-process backend, {config.run.workers or os.cpu_count()} process(es)")
         return InProcessEvaluator(config, config.run.workers)
-    return GraphBackend(config, args.external_workers, run.path / "logs", say)
+    return GraphBackend(config, args.external_workers, run.path / "logs", say,
+                        composed=not args.separate_processes)
 
 
 # ------------------------------------------------------------------------ main

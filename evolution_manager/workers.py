@@ -75,12 +75,17 @@ class WorkerPair:
     sim_parameters: dict = field(default_factory=dict)
     processes: list = field(default_factory=list)
     starts: int = 0
+    composed: bool = True              # both nodes in one process (evolution_manager.pair)
 
     def start(self) -> None:
         self.stop()
         self.starts += 1
-        sim = node_command("biped_sim.node", self.namespace,
-                           {"mode": "lockstep", "autostart": False, **self.sim_parameters})
+        sim_params = {"mode": "lockstep", "autostart": False, **self.sim_parameters}
+        if self.composed:
+            self.processes = [self._spawn(node_command("evolution_manager.pair", self.namespace,
+                                                       sim_params), "pair")]
+            return
+        sim = node_command("biped_sim.node", self.namespace, sim_params)
         brain = node_command("neat_brain.node", self.namespace)
         self.processes = [self._spawn(sim, "sim"), self._spawn(brain, "brain")]
 

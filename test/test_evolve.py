@@ -82,7 +82,7 @@ def test_ctrl_c_stops_children_and_leaves_a_resumable_checkpoint(tmp_path):
         assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()
         time.sleep(0.2)
     workers = children_of(proc.pid)
-    assert len(workers) == 4, workers  # 2 sims + 2 brains
+    assert len(workers) == 2, workers  # 2 pair processes (sim + brain composed)
     proc.send_signal(signal.SIGINT)
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, output

@@ -47,7 +47,8 @@ def graph():
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain)
         node = rclpy.create_node("test_manager", context=context)
-        pairs = [WorkerPair("/t0"), WorkerPair("/t1")]
+        # One pair composed in one process (evolve's default), one as two processes.
+        pairs = [WorkerPair("/t0"), WorkerPair("/t1", composed=False)]
         for pair in pairs:
             pair.start()
         evaluator = GraphEvaluator(node, CONFIG, [p.namespace for p in pairs], pairs,
@@ -193,13 +194,14 @@ def test_a_killed_sim_is_restarted_and_its_genome_rescored(graph, reference):
                                           fromlist=["sim_parameters"]).sim_parameters(long_config)
         for worker in evaluator.workers:          # push the new settings to both pairs
             evaluator._begin_start(worker, launch=False)
-        victim = graph["pairs"][0].processes[0].pid
+        # The composed pair's process, and the sim process of the two-process pair.
+        victims = [graph["pairs"][0].processes[0].pid, graph["pairs"][1].processes[0].pid]
         restarts = evaluator.restarts
-        killer = threading.Timer(0.8, lambda: os.kill(victim, signal.SIGKILL))
+        killer = threading.Timer(0.8, lambda: [os.kill(v, signal.SIGKILL) for v in victims])
         killer.start()
         results = evaluator.evaluate(genomes)
         killer.join()
-        assert evaluator.restarts > restarts, "the kill was not noticed"
+        assert evaluator.restarts >= restarts + 2, "a kill was not noticed"
         assert all(same(a, b) for a, b in zip(results, undisturbed))
     finally:
         evaluator.config, evaluator.sim_params = original
