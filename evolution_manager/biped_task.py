@@ -132,7 +132,8 @@ class InProcessEvaluator:
     def evaluate(self, genomes):
         return self._inner.evaluate(genomes)
 
-    def close(self) -> None:
-        close = getattr(self._inner, "close", None)
+    def close(self, abort: bool = False) -> None:
+        """Release the pool; abort=True (Ctrl-C) drops the episodes in flight."""
+        close = getattr(self._inner, "terminate" if abort else "close", None)
         if close:
             close()

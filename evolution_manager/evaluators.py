@@ -116,6 +116,13 @@ class ProcessPoolEvaluator:
             self._pool.join()
             self._pool = None
 
+    def terminate(self) -> None:
+        """Stop at once, dropping evaluations in flight (on Ctrl-C)."""
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
     def __enter__(self) -> "ProcessPoolEvaluator":
         return self
 

@@ -132,7 +132,7 @@ class GraphBackend:
     def evaluate(self, genomes):
         return self.evaluator.evaluate(genomes)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         from evolution_manager.workers import stop_all
         stop_all(self.pairs)
         self.evaluator.close()
@@ -182,6 +182,7 @@ def evolve(config: RunConfig, args, say=print) -> RunDirectory:
         f"episodes of up to {config.episode.max_steps} steps, seed {config.seed}")
     backend = make_backend(config, args, run, say)
     started, first = time.monotonic(), population.generation
+    aborted = False
     try:
         while population.generation < config.run.generations:
             stats = population.run_generation(backend)
@@ -196,8 +197,11 @@ def evolve(config: RunConfig, args, say=print) -> RunDirectory:
                 run.save_checkpoint(population)
                 say(f"[evolve] fitness threshold {threshold} reached")
                 break
+    except KeyboardInterrupt:
+        aborted = True
+        raise
     finally:
-        backend.close()
+        backend.close(abort=aborted)
     run.finish(population, config, say)
     return run
 

@@ -162,3 +162,27 @@ def test_make_deploy_replays_the_shipped_champion_identically(tmp_path):
                           env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "(identical)" in done.stdout, done.stdout
+
+
+def test_ctrl_c_stops_the_in_process_backend_at_once(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "evolution_manager.evolve", "--output-dir", str(tmp_path),
+           "--backend", "inprocess", "--population", "12", "--workers", "2", "--no-render",
+           "--quiet", "--generations", "500", "--max-steps", "10000", "--name", "slow"]
+    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    checkpoints = tmp_path / "slow" / "checkpoints"
+    deadline = time.monotonic() + 120
+    while not (checkpoints.exists() and any(checkpoints.iterdir())):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()
+        time.sleep(0.2)
+    pool = children_of(proc.pid)
+    stopped = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, output
+    assert time.monotonic() - stopped < 10, "Ctrl-C waited for the episodes in flight"
+    deadline = time.monotonic() + 10  # the forkserver and resource tracker follow their parent
+    while [pid for pid in pool if os.path.exists(f"/proc/{pid}")]:
+        assert time.monotonic() < deadline, "pool processes left"
+        time.sleep(0.2)
