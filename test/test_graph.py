@@ -208,3 +208,38 @@ def test_a_killed_sim_is_restarted_and_its_genome_rescored(graph, reference):
         for worker in evaluator.workers:
             evaluator._begin_start(worker, launch=False)
     assert all(same(a, b) for a, b in zip(evaluator.evaluate(genomes), expected))
+
+
+def test_realtime_mode_runs_a_brain_at_the_control_rate(graph, reference, tmp_path):
+    """`ros2 run biped_sim sim --ros-args -p mode:=realtime` + a brain, as a user watches it."""
+    from evolution_manager.workers import WorkerPair, node_command
+    genome_file = tmp_path / "genome.json"
+    genome_file.write_text(json.dumps(genome_payload(reference[0][0], CONFIG)))
+    pair = WorkerPair("/rt")
+    pair.processes = [
+        pair._spawn(node_command("biped_sim.node", "/rt", {"mode": "realtime",
+                                                           "episode.max_steps": 90}), "sim"),
+        pair._spawn(node_command("neat_brain.node", "/rt", {"genome_file": str(genome_file)}),
+                    "brain")]
+    node = graph["node"]
+    seen = {"inputs": [], "targets": [], "clock": [], "episode": []}
+    for key, topic_key in (("inputs", "foot_contacts"), ("targets", "target_angles"),
+                           ("clock", "clock"), ("episode", "episode")):
+        msg_type, name, qos = ros_contract.topic(topic_key)
+        full = name if name.startswith("/") else f"/rt/{name}"
+        node.create_subscription(msg_type, full, lambda m, k=key: seen[k].append(
+            (time.monotonic(), m)), qos)
+    try:
+        spin_until(graph, lambda: seen["episode"], timeout=30)
+    finally:
+        pair.stop()
+    summary = ros_contract.parse_episode_status(seen["episode"][0][1])
+    from biped_sim.episode import TERMINATION_REASONS
+    assert summary["reason"] in TERMINATION_REASONS and 0 < summary["steps"] <= 90
+    assert seen["targets"], "the brain never answered"
+    stamps = [t for t, _ in seen["inputs"]]
+    if len(stamps) > 30:  # free-running at about 60 Hz, not as fast as possible
+        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+        assert 30 < rate < 90, rate
+    sim_times = [m.clock.sec + m.clock.nanosec * 1e-9 for _, m in seen["clock"]]
+    assert sim_times == sorted(sim_times) and sim_times[-1] > 0
