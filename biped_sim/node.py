@@ -84,7 +84,7 @@ class SimNode(Node):
                         "realtime: free-running at the control rate with the latest targets",
             additional_constraints="lockstep or realtime", read_only=True))
         self.declare_parameter("telemetry_every", 1, ParameterDescriptor(
-            description="publish joint_states, feet_x, center_of_mass and /clock every N control "
+            description="publish joint_states, feet_x, center_of_mass and clock every N control "
                         "steps (0: only at episode end)"))
         self.declare_parameter("auto_reset", False, ParameterDescriptor(
             description="start a new episode as soon as one ends (for watching a brain)"))

@@ -93,7 +93,9 @@ TOPICS: dict[str, Endpoint] = {
         "summary of the last finished episode: message = termination reason, values = "
         "episode_id, steps, fitness, left_x, right_x (floats as exact repr strings)"),
     "clock": Endpoint(
-        "/clock", "rosgraph_msgs/msg/Clock", "clock",
+        # Relative like the rest: a sim in the root namespace publishes /clock, each
+        # worker pair its own /wK/clock (W sims on one /clock would interleave times).
+        "clock", "rosgraph_msgs/msg/Clock", "clock",
         "simulation time, for nodes run with use_sim_time:=true"),
 }
 

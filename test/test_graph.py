@@ -217,8 +217,10 @@ def test_realtime_mode_runs_a_brain_at_the_control_rate(graph, reference, tmp_pa
     genome_file.write_text(json.dumps(genome_payload(reference[0][0], CONFIG)))
     pair = WorkerPair("/rt")
     pair.processes = [
-        pair._spawn(node_command("biped_sim.node", "/rt", {"mode": "realtime",
-                                                           "episode.max_steps": 90}), "sim"),
+        pair._spawn(node_command("biped_sim.node", "/rt", {
+            "mode": "realtime", "autostart": False, "episode.max_steps": 90,
+            "episode.feet_behind.enabled": False,
+            "episode.target_out_of_limits.enabled": False}), "sim"),
         pair._spawn(node_command("neat_brain.node", "/rt", {"genome_file": str(genome_file)}),
                     "brain")]
     node = graph["node"]
@@ -229,7 +231,13 @@ def test_realtime_mode_runs_a_brain_at_the_control_rate(graph, reference, tmp_pa
         full = name if name.startswith("/") else f"/rt/{name}"
         node.create_subscription(msg_type, full, lambda m, k=key: seen[k].append(
             (time.monotonic(), m)), qos)
+    reset_type, reset_name = ros_contract.service("reset")
+    reset = node.create_client(reset_type, f"/rt/{reset_name}")
     try:
+        spin_until(graph, lambda: reset.service_is_ready() and all(
+            node.count_publishers(f"/rt/{ros_contract.topic(k)[1]}") for k in
+            ("foot_contacts", "target_angles", "clock")), timeout=30)
+        reset.call_async(reset_type.Request())
         spin_until(graph, lambda: seen["episode"], timeout=30)
     finally:
         pair.stop()
