@@ -23,22 +23,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from evolution_manager.biped_task import InProcessEvaluator  # noqa: E402
 from evolution_manager.run_config import RunConfig, override  # noqa: E402
-from neat_brain.genome import ConnectionGene, Genome  # noqa: E402
+from neat_brain.genome import Genome, fully_connected  # noqa: E402
 
 
 def benchmark_genomes(count: int, seed: int = 7) -> list[Genome]:
     """Fully connected minimal genomes with small weights (they stay inside the limits)."""
     rng = random.Random(seed)
-    genomes = []
-    for key in range(count):
-        genome = Genome(key, 2, 11)
-        innovation = 0
-        for source in [*genome.input_ids, genome.bias_id]:
-            for target in genome.output_ids:
-                innovation += 1
-                genome.add_connection(ConnectionGene(innovation, source, target, rng.gauss(0, 0.05), True))
-        genomes.append(genome)
-    return genomes
+    return [fully_connected(key, 2, 11, lambda *_: rng.gauss(0, 0.05)) for key in range(count)]
 
 
 def benchmark_config(steps: int) -> RunConfig:

@@ -22,8 +22,6 @@ import secrets
 import sys
 
 import numpy as np
-import rclpy
-import rclpy.executors
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -243,19 +241,7 @@ def _sim_stamp(seconds: float) -> Time:
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return ros_contract.run_nodes(SimNode, args=args)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, load_run_config, override,
-                                          run_config_from_dict, save_run_config)
+                                          save_run_config)
 from evolution_manager.run_dir import RunDirectory
 from msg_config.config import ConfigError
 

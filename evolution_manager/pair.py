@@ -13,31 +13,13 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
-import rclpy.executors
-from rclpy.executors import SingleThreadedExecutor
+from msg_config import ros as ros_contract
 
 
 def main(args=None) -> int:
     from biped_sim.node import SimNode
     from neat_brain.node import BrainNode
-    rclpy.init(args=args if args is not None else sys.argv)
-    nodes = []
-    executor = SingleThreadedExecutor()
-    try:
-        nodes = [SimNode(), BrainNode()]
-        for node in nodes:
-            executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return ros_contract.run_nodes(SimNode, BrainNode, args=args)
 
 
 if __name__ == "__main__":

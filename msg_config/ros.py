@@ -24,6 +24,35 @@ from msg_config.config import ConfigError, from_mapping, to_mapping
 from msg_config.interface import QOS_PROFILES, SERVICES, TOPICS, make_tag, parse_tag
 
 
+def run_nodes(*node_classes, args=None) -> int:
+    """main() of a node process: init, spin the nodes in one executor, shut down cleanly.
+
+    One class is a plain node (`ros2 run biped_sim sim`); several are composed in
+    one process, like a ROS component container (evolution_manager.pair).
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    rclpy.init(args=args if args is not None else sys.argv)
+    executor = SingleThreadedExecutor()
+    nodes = []
+    try:
+        nodes = [cls() for cls in node_classes]
+        for node in nodes:
+            executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
 def qos(profile_key: str) -> QoSProfile:
     spec = QOS_PROFILES[profile_key]
     return QoSProfile(

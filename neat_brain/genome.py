@@ -175,6 +175,22 @@ class Genome:
 
 # ------------------------------------------------------------------ JSON (v1)
 
+def fully_connected(key: int, num_inputs: int, num_outputs: int, weight) -> Genome:
+    """Every input and the bias linked to every output, innovations 1, 2, ... in that order.
+
+    ``weight(source, target)`` gives each link's weight; handy for hand-made genomes
+    in tests and benchmarks (evolution starts through the InnovationTracker).
+    """
+    genome = Genome(key, num_inputs, num_outputs)
+    innovation = 0
+    for source in [*genome.input_ids, genome.bias_id]:
+        for target in genome.output_ids:
+            innovation += 1
+            genome.add_connection(ConnectionGene(innovation, source, target,
+                                                 float(weight(source, target)), True))
+    return genome
+
+
 def genome_to_dict(genome: Genome) -> dict:
     """Plain JSON-able data in schema version 1 (see docs/DESIGN.md)."""
     data: dict[str, Any] = {

@@ -20,8 +20,6 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
-import rclpy.executors
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 
@@ -136,19 +134,7 @@ class BrainNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    try:
-        node = BrainNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return ros_contract.run_nodes(BrainNode, args=args)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import random
 
-from neat_brain.genome import ConnectionGene, Genome
+from neat_brain.genome import ConnectionGene, Genome, fully_connected
 
 # Each test module that starts nodes takes its own ROS domain (0-101 are safe on
 # Linux) so parallel test runs and other graphs on this machine never cross-talk.
@@ -29,13 +29,8 @@ def small_weight_genomes(count: int, seed: int = 3, stdev: float = 0.05,
     rng = random.Random(seed)
     genomes = []
     for key in range(count):
-        genome = Genome(key, 2, 11)
-        innovation = 0
-        for source in [*genome.input_ids, genome.bias_id]:
-            for target in genome.output_ids:
-                innovation += 1
-                genome.add_connection(ConnectionGene(innovation, source, target,
-                                                     rng.gauss(0, stdev), True))
+        genome = fully_connected(key, 2, 11, lambda *_: rng.gauss(0, stdev))
+        innovation = max(genome.connections)
         if hidden:
             node = genome.first_hidden_id
             genome.add_hidden_node(node)
