@@ -153,7 +153,7 @@ class GraphEvaluator:
 
     def _configure(self, worker: _Worker) -> None:
         worker.state = "configuring"
-        worker.deadline = time.monotonic() + self.config.graph.startup_timeout_s
+        worker.deadline = time.monotonic() + self.config.graph.request_timeout_s
         request = SetParameters.Request(parameters=_parameter_msgs(self.sim_params))
         gen = worker.generation
         future = worker.set_sim.call_async(request)
@@ -170,7 +170,7 @@ class GraphEvaluator:
 
     def _load(self, worker: _Worker, job: int, payload: str) -> None:
         worker.state, worker.job = "loading", job
-        worker.deadline = time.monotonic() + self.config.graph.startup_timeout_s
+        worker.deadline = time.monotonic() + self.config.graph.request_timeout_s
         request = SetParameters.Request(parameters=_parameter_msgs({"genome_json": payload}))
         gen = worker.generation
         worker.set_brain.call_async(request).add_done_callback(

@@ -49,6 +49,9 @@ class GraphSettings:
                           "(0 = only at episode end): telemetry costs DDS time per step")
     startup_timeout_s: float = setting(60.0, exclusive_minimum=0.0,
                                        doc="seconds to wait for a worker pair to appear")
+    request_timeout_s: float = setting(10.0, exclusive_minimum=0.0,
+                                       doc="a worker that does not answer a genome load, reset or "
+                                           "settings request within this time is restarted")
     episode_timeout_s: float = setting(
         0.0, minimum=0.0, doc="an episode with no progress for this long marks its worker dead "
                               "(0 = automatic: 5 s + 5 ms per step)")

@@ -251,3 +251,32 @@ def test_realtime_mode_runs_a_brain_at_the_control_rate(graph, reference, tmp_pa
         assert 30 < rate < 90, rate
     sim_times = [m.clock.sec + m.clock.nanosec * 1e-9 for _, m in seen["clock"]]
     assert sim_times == sorted(sim_times) and sim_times[-1] > 0
+
+
+def test_a_hung_worker_is_timed_out_restarted_and_its_genome_rescored(graph, reference):
+    genomes, expected = reference
+    evaluator = graph["evaluator"]
+    original = evaluator.config
+    evaluator.config = override(CONFIG, **{"graph.episode_timeout_s": 2.0,
+                                           "graph.request_timeout_s": 2.0})
+    try:
+        worker = evaluator.workers[0]
+        victim = graph["pairs"][0].processes[0].pid
+        restarts = evaluator.restarts
+
+        def freeze_mid_episode():  # SIGSTOP: alive but silent, a hang rather than a death
+            deadline = time.monotonic() + 20
+            while worker.state != "running" and time.monotonic() < deadline:
+                time.sleep(0.0005)
+            os.kill(victim, signal.SIGSTOP)
+
+        freezer = threading.Thread(target=freeze_mid_episode)
+        freezer.start()
+        started = time.monotonic()
+        results = evaluator.evaluate(genomes * 3)
+        freezer.join()
+        assert evaluator.restarts > restarts, "the hang was not noticed"
+        assert time.monotonic() - started < 40
+        assert all(same(a, b) for a, b in zip(results, expected * 3))
+    finally:
+        evaluator.config = original
