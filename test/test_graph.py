@@ -95,13 +95,21 @@ def test_topics_types_and_messages_are_as_documented(graph, reference):
     received = {"joint_states": [], "foot_contacts": [], "feet_x": [], "clock": []}
     for key in received:
         msg_type, name, qos = ros_contract.topic(key)
-        full = name if name.startswith("/") else f"/t0/{name}"
-        node.create_subscription(msg_type, full, lambda m, k=key: received[k].append(m), qos)
-    graph["evaluator"].evaluate(reference[0][:2])
+        for ns in ("/t0", "/t1"):  # whichever pair gets the genomes
+            node.create_subscription(msg_type, f"{ns}/{name}",
+                                     lambda m, k=key: received[k].append(m), qos)
+    # Discovery takes a moment: wait until every subscription sees its publishers,
+    # then run episodes until each topic has delivered something.
+    spin_until(graph, lambda: all(node.count_publishers(f"{ns}/{ros_contract.topic(k)[1]}")
+                                  for k in received for ns in ("/t0", "/t1")))
+    for _ in range(10):
+        graph["evaluator"].evaluate(reference[0])
+        if all(received.values()):
+            break
     spin_until(graph, lambda: all(received.values()))
     names_and_types = dict(node.get_topic_names_and_types())
     for key, endpoint in TOPICS.items():
-        full = endpoint.name if endpoint.name.startswith("/") else f"/t0/{endpoint.name}"
+        full = f"/t0/{endpoint.name}"
         assert names_and_types.get(full) == [endpoint.type], (full, names_and_types.get(full))
     assert all(list(m.name) == list(JOINT_NAMES) for m in received["joint_states"])
     assert all(len(m.position) == 11 and len(m.velocity) == 11 for m in received["joint_states"])
@@ -131,6 +139,8 @@ def test_stray_and_malformed_targets_change_nothing(graph, reference):
                 stray1.publish(msg)
             time.sleep(0.002)
 
+    # Only once the stray publishers reach both sims does the test mean anything.
+    spin_until(graph, lambda: stray.get_subscription_count() and stray1.get_subscription_count())
     thread = threading.Thread(target=spam, daemon=True)
     thread.start()
     try:
@@ -152,6 +162,8 @@ def test_malformed_genome_is_refused_and_the_previous_one_kept(graph, reference,
     truncated = good[: len(good) // 2]
     (tmp_path / "nan.json").write_text(good.replace('"weight": ', '"weight": NaN, "w": ', 1))
 
+    spin_until(graph, client.service_is_ready)
+
     def set_param(name, value):
         future = client.call_async(SetParameters.Request(
             parameters=[Parameter(name, value=value).to_parameter_msg()]))
@@ -171,6 +183,7 @@ def test_malformed_genome_is_refused_and_the_previous_one_kept(graph, reference,
     msg_type, topic_name, qos = ros_contract.topic("episode")
     node.create_subscription(msg_type, f"/t0/{topic_name}", lambda m: summaries.update(
         {ros_contract.parse_episode_status(m)["episode_id"]: ros_contract.parse_episode_status(m)}), qos)
+    spin_until(graph, reset.service_is_ready)
     future = reset.call_async(reset_type.Request())
     spin_until(graph, future.done)
     episode = future.result().message
