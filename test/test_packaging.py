@@ -112,3 +112,17 @@ def test_readme_documents_every_topic_and_service_with_its_type():
         if endpoint.qos:
             spec = QOS_PROFILES[endpoint.qos]
             assert f"depth {spec.depth}" in rows[endpoint.name], endpoint.name
+
+
+def test_the_cores_import_without_ros():
+    """Each package's core is pure Python: it must import with rclpy unavailable."""
+    cores = ["msg_config.config", "msg_config.interface", "biped_sim.episode", "biped_sim.render",
+             "neat_brain.genome", "neat_brain.network", "neat_brain.controller",
+             "evolution_manager.population", "evolution_manager.biped_task",
+             "evolution_manager.run_dir", "evolution_manager.workers", "evolution_manager.results"]
+    script = ("import sys\nfor name in ('rclpy', 'std_msgs', 'sensor_msgs', 'rcl_interfaces'):\n"
+              "    sys.modules[name] = None\n"
+              + "".join(f"import {m}\n" for m in cores))
+    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True,
+                          text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == 0, done.stderr
