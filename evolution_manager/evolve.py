@@ -210,6 +210,10 @@ def _sigterm_as_interrupt(_signum, _frame):
     raise KeyboardInterrupt
 
 
+# Parameters every rclpy node has; everything else must be a RunConfig key.
+ROS_BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service")
+
+
 def ros_parameter_values(argv: list[str]) -> dict:
     """RunConfig keys given as ROS parameters (-p / --params-file) of the manager node."""
     if "--ros-args" not in argv:
@@ -220,7 +224,8 @@ def ros_parameter_values(argv: list[str]) -> dict:
                              automatically_declare_parameters_from_overrides=True)
     try:
         return {name: (list(p.value) if isinstance(p.value, (list, tuple)) else p.value)
-                for name, p in node.get_parameters_by_prefix("").items() if name != "use_sim_time"}
+                for name, p in node.get_parameters_by_prefix("").items()
+                if name not in ROS_BUILTIN_PARAMETERS and not name.startswith("qos_overrides.")}
     finally:
         node.destroy_node()
 

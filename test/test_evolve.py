@@ -186,3 +186,19 @@ def test_ctrl_c_stops_the_in_process_backend_at_once(tmp_path):
     while [pid for pid in pool if os.path.exists(f"/proc/{pid}")]:
         assert time.monotonic() < deadline, "pool processes left"
         time.sleep(0.2)
+
+
+def test_ros_parameters_and_params_files_configure_the_manager(tmp_path):
+    """preset < ROS parameters (-p, --params-file) < command-line flags; typos refused."""
+    params = tmp_path / "params.yaml"
+    params.write_text("evolution_manager:\n  ros__parameters:\n    run:\n      generations: 3\n"
+                      "    neat:\n      population_size: 8\n")
+    common = ["--backend", "inprocess", "--workers", "1", "--no-render", "--max-steps", "60"]
+    done = evolve(tmp_path, *common, "--name", "a", "--ros-args", "--params-file", str(params))
+    assert "population 8, 3 generations" in done.stdout
+    done = evolve(tmp_path, *common, "--name", "b", "--generations", "2", "--ros-args",
+                  "--params-file", str(params), "-p", "seed:=7")
+    assert "population 8, 2 generations" in done.stdout and "seed 7" in done.stdout
+    done = evolve(tmp_path, *common, "--name", "c", "--ros-args", "-p", "run.generatons:=2",
+                  check=False)
+    assert done.returncode == 2 and "run.generatons" in done.stderr
