@@ -18,7 +18,7 @@ from neat_brain.genome import Genome
 from neat_brain.network import RecurrentNetwork
 
 OUTPUT_MAP_MODES = ("widened", "limits")
-DEFAULT_MARGIN = 0.25
+DEFAULT_MARGIN = 0.05  # the brain's default too (BrainConfig.output_margin; see README)
 
 
 class OutputMap:
@@ -41,7 +41,7 @@ class OutputMap:
         """Map built from joint limits.
 
         ``mode="widened"`` extends the range by ``margin`` times its width on
-        each side (margin 0.25: a joint with limits [-1, 1] maps onto
+        each side (e.g. margin 0.25: a joint with limits [-1, 1] maps onto
         [-1.5, 1.5], so 1/3 of the output range lies outside the limits);
         ``mode="limits"`` maps exactly onto the limits.
         """

@@ -121,8 +121,10 @@ def test_output_map_modes():
     lower, upper = np.array([-1.0, 0.0]), np.array([1.0, 2.0])
     limits = OutputMap.from_limits(lower, upper, mode="limits")
     assert limits(np.array([0.0, 1.0])).tolist() == [-1.0, 2.0]
-    wide = OutputMap.from_limits(lower, upper)                       # default: widened 0.25
+    wide = OutputMap.from_limits(lower, upper, margin=0.25)          # widened by a quarter
     assert wide.lower.tolist() == [-1.5, -0.5] and wide.upper.tolist() == [1.5, 2.5]
+    default = OutputMap.from_limits(lower, upper)                    # widened 0.05
+    assert np.allclose(default.lower, [-1.1, -0.1]) and np.allclose(default.upper, [1.1, 2.1])
     assert wide(np.array([0.5, 0.5])).tolist() == [0.0, 1.0]
     assert OutputMap.from_dict(wide.to_dict()).to_dict() == wide.to_dict()
     with pytest.raises(ValueError):
@@ -133,7 +135,7 @@ def test_output_map_modes():
 
 def test_output_map_from_genome_and_controller():
     g = delay_line()
-    assert OutputMap.from_genome_or_limits(g, [-1.0], [1.0]).lower.tolist() == [-1.5]
+    assert OutputMap.from_genome_or_limits(g, [-1.0], [1.0], margin=0.25).lower.tolist() == [-1.5]
     g.output_map = {"lower": [-3.0], "upper": [3.0]}
     omap = OutputMap.from_genome_or_limits(g, [-1.0], [1.0])
     assert omap.lower.tolist() == [-3.0]
