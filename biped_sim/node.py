@@ -106,16 +106,14 @@ class SimNode(Node):
 
     def _make_interfaces(self) -> None:
         def pub(key):
-            msg_type, name, qos = ros_contract.topic(key)
-            return self.create_publisher(msg_type, name, qos)
+            return ros_contract.publisher(self, key)
         self.pub_inputs = pub("foot_contacts")
         self.pub_joints = pub("joint_states")
         self.pub_feet = pub("feet_x")
         self.pub_com = pub("center_of_mass")
         self.pub_episode = pub("episode")
         self.pub_clock = pub("clock")
-        msg_type, name, qos = ros_contract.topic("target_angles")
-        self.create_subscription(msg_type, name, self._on_targets, qos)
+        ros_contract.subscription(self, "target_angles", self._on_targets)
         srv_type, srv_name = ros_contract.service("reset")
         self.create_service(srv_type, srv_name, self._on_reset)
 

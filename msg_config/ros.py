@@ -77,6 +77,29 @@ def topic(key: str) -> tuple[type, str, QoSProfile]:
     return interface_class(endpoint.type), endpoint.name, qos(endpoint.qos)
 
 
+def _quiet_events():
+    # rclpy adds two QoS-event waitables (incompatible QoS / type) to every publisher
+    # and subscription by default; rebuilding them into the wait set on every spin
+    # was a large share of a lockstep step.  Our QoS come from one table, so the
+    # incompatibility they would report cannot arise between our own nodes.
+    from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+    return (PublisherEventCallbacks(use_default_callbacks=False),
+            SubscriptionEventCallbacks(use_default_callbacks=False))
+
+
+def publisher(node, key: str):
+    """A publisher for one of TOPICS, with its documented type and QoS."""
+    msg_type, name, profile = topic(key)
+    return node.create_publisher(msg_type, name, profile, event_callbacks=_quiet_events()[0])
+
+
+def subscription(node, key: str, callback):
+    """A subscription to one of TOPICS, with its documented type and QoS."""
+    msg_type, name, profile = topic(key)
+    return node.create_subscription(msg_type, name, callback, profile,
+                                    event_callbacks=_quiet_events()[1])
+
+
 def service(key: str) -> tuple[type, str]:
     endpoint = SERVICES[key]
     return interface_class(endpoint.type), endpoint.name

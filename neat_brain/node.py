@@ -71,10 +71,8 @@ class BrainNode(Node):
                 self.get_logger().error(f"no genome loaded: {exc}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        msg_type, name, qos = ros_contract.topic("target_angles")
-        self.pub_targets = self.create_publisher(msg_type, name, qos)
-        msg_type, name, qos = ros_contract.topic("foot_contacts")
-        self.create_subscription(msg_type, name, self._on_inputs, qos)
+        self.pub_targets = ros_contract.publisher(self, "target_angles")
+        ros_contract.subscription(self, "foot_contacts", self._on_inputs)
 
     # ------------------------------------------------------------------ genomes
 
