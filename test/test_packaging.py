@@ -94,11 +94,33 @@ def test_colcon_build_installs_what_ros2_run_finds(tmp_path):
     assert done.returncode == 0 and "--genome" in done.stdout, done.stderr
 
 
-def test_launch_file_is_valid_python_using_the_installed_names():
+def test_launch_file_starts_the_installed_names_with_the_genomes_sim_settings(monkeypatch):
+    """No `launch` here: stub its modules, then check what the file would pass the sim."""
+    import importlib.util
+    import types
     source = (ROOT / "launch" / "walk.launch.py").read_text()
-    compile(source, "walk.launch.py", "exec")
     assert 'package="biped_sim", executable="sim"' in source
     assert 'package="neat_brain", executable="brain"' in source
+    for name in ("launch", "launch.actions", "launch.substitutions", "launch_ros",
+                 "launch_ros.actions", "ament_index_python", "ament_index_python.packages"):
+        stub = types.ModuleType(name)
+        for attr in ("LaunchDescription", "DeclareLaunchArgument", "OpaqueFunction",
+                     "LaunchConfiguration", "Node", "get_package_share_directory"):
+            setattr(stub, attr, object)
+        monkeypatch.setitem(sys.modules, name, stub)
+    spec = importlib.util.spec_from_file_location("walk_launch", ROOT / "launch" / "walk.launch.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    params = module.sim_settings(ROOT / "neat_brain" / "champions" / "walker.json")
+    from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
+    from msg_config.ros import section_from_parameters
+    sections = {prefix: section_from_parameters(cls, prefix, params)
+                for prefix, cls in (("sim", SimConfig), ("episode", EpisodeConfig),
+                                    ("inputs", InputsConfig))}
+    from neat_brain.genome import load_genome
+    champion = load_genome(ROOT / "neat_brain" / "champions" / "walker.json")
+    assert len(sections["inputs"].names()) == champion.num_inputs
+    assert not any(name.startswith("fitness") for name in params)
 
 
 def test_readme_documents_every_topic_and_service_with_its_type():
