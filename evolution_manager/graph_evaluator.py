@@ -77,9 +77,8 @@ class GraphEvaluator:
         self.log = log
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
+        # Spawned and external sims alike get the run's settings as parameters.
         self.sim_params = sim_parameters(config)
-        for pair in pairs or []:
-            pair.sim_parameters = {}
         pair_by_ns = {p.namespace: p for p in pairs or []}
         self.workers = [self._make_worker(ns, pair_by_ns.get(ns)) for ns in namespaces]
         self.restarts = 0
