@@ -208,7 +208,6 @@ def network_layout(genome: Any) -> NetworkLayout:
     """
     data = load_genome_data(genome)
     n_in, n_out, hidden, edges = _parse(data)
-    bias = n_in
     outputs = list(range(n_in + 1, n_in + 1 + n_out))
     out_set = set(outputs)
     nodes = list(range(n_in + 1)) + outputs + hidden
