@@ -99,6 +99,18 @@ def run_episode(runner: EpisodeRunner, genome: Genome, config) -> EvalResult:
     return EvalResult(fitness=score_summary(summary, config), info=summary)
 
 
+def render_walk(genome: Genome, config, out_dir, max_steps: int) -> dict:
+    """walk.png / walk.gif / walk.json of the genome's episode, capped at max_steps."""
+    from biped_sim.render import render_episode
+    from evolution_manager.run_config import override
+    short = override(config, **{"episode.max_steps": min(config.episode.max_steps, max_steps)})
+    runner = make_runner(short)
+    try:
+        return render_episode(runner, controller_for(genome, short), out_dir)
+    finally:
+        runner.close()
+
+
 # ----------------------------------------------------- process-pool plumbing
 
 _WORKER: dict = {}

@@ -88,10 +88,11 @@ def _one_episode(node, executor, namespace, ros_contract, timeout_s, pair) -> di
     reset = node.create_client(srv_type, f"{namespace}/{srv_name}")
     summaries: dict = {}
     msg_type, topic_name, qos = ros_contract.topic("episode")
-    node.create_subscription(msg_type, f"{namespace}/{topic_name}",
-                             lambda m: summaries.setdefault(
-                                 str(ros_contract.parse_episode_status(m).get("episode_id")),
-                                 ros_contract.parse_episode_status(m)), qos)
+    def keep(msg):
+        summary = ros_contract.parse_episode_status(msg)
+        summaries.setdefault(str(summary.get("episode_id")), summary)
+
+    node.create_subscription(msg_type, f"{namespace}/{topic_name}", keep, qos)
     inputs_type, inputs_name, inputs_qos = ros_contract.topic("target_angles")
     deadline = time.monotonic() + 60
     while not reset.service_is_ready() or node.count_publishers(f"{namespace}/{inputs_name}") == 0:
@@ -110,13 +111,9 @@ def _one_episode(node, executor, namespace, ros_contract, timeout_s, pair) -> di
 
 
 def render(genome_path: Path, out_dir: Path, max_steps: int) -> dict:
-    from biped_sim.render import render_episode
-    from evolution_manager.biped_task import controller_for, make_runner
+    from evolution_manager.biped_task import render_walk
     genome = load_genome(genome_path)
-    from evolution_manager.run_config import override
-    config = override(recorded_settings(genome), **{"episode.max_steps": max_steps})
-    runner = make_runner(config)
-    return render_episode(runner, controller_for(genome, config), out_dir)
+    return render_walk(genome, recorded_settings(genome), out_dir, max_steps)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,8 +23,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from evolution_manager.biped_task import controller_for, make_runner
-from evolution_manager.run_config import load_run_config, override
+from evolution_manager.biped_task import controller_for, make_runner, render_walk
+from evolution_manager.run_config import load_run_config
 from evolution_manager.statistics import read_stats
 from neat_brain.genome import load_genome
 
@@ -60,7 +60,6 @@ def table_markdown(rows: list[dict]) -> str:
 
 
 def curate(run_dirs: list[Path], out: Path, render_steps: int = 1200) -> list[dict]:
-    from biped_sim.render import render_episode
     from evolution_manager.plots import plot_fitness, plot_species
     from neat_brain.draw import draw_network
 
@@ -81,13 +80,7 @@ def curate(run_dirs: list[Path], out: Path, render_steps: int = 1200) -> list[di
     champion = load_genome(best / "champion.json")
     draw_network(champion, out / "network.png",
                  title=f"{out.name} champion (seed {rows[best_index]['seed']})")
-    config = load_run_config(best / "config.yaml")
-    short = override(config, **{"episode.max_steps": min(config.episode.max_steps, render_steps)})
-    runner = make_runner(short)
-    try:
-        render_episode(runner, controller_for(champion, short), out)
-    finally:
-        runner.close()
+    render_walk(champion, load_run_config(best / "config.yaml"), out, render_steps)
     (out / "table.json").write_text(json.dumps(rows, indent=1) + "\n")
     (out / "table.md").write_text(table_markdown(rows))
     return rows

@@ -120,13 +120,8 @@ def render_run(run_path: Path, champion, config: RunConfig) -> list[str]:
     except Exception as exc:  # noqa: BLE001
         lines.append(f"[evolve] network drawing skipped: {exc}")
     try:
-        from biped_sim.render import render_episode
-        from evolution_manager.biped_task import controller_for, make_runner
-        from evolution_manager.run_config import override
-        short = override(config, **{"episode.max_steps": min(config.episode.max_steps,
-                                                               config.run.render_max_steps)})
-        runner = make_runner(short)
-        paths = render_episode(runner, controller_for(champion, short), run_path)
+        from evolution_manager.biped_task import render_walk
+        paths = render_walk(champion, config, run_path, config.run.render_max_steps)
         for p in paths.values():
             lines.append(f"[evolve] wrote {p}")
     except Exception as exc:  # noqa: BLE001

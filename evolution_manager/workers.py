@@ -72,7 +72,6 @@ class WorkerPair:
     """The sim and brain processes of one namespace."""
     namespace: str
     log_dir: Path | None = None
-    sim_parameters: dict = field(default_factory=dict)
     processes: list = field(default_factory=list)
     starts: int = 0
     composed: bool = True              # both nodes in one process (evolution_manager.pair)
@@ -80,7 +79,9 @@ class WorkerPair:
     def start(self) -> None:
         self.stop()
         self.starts += 1
-        sim_params = {"mode": "lockstep", "autostart": False, **self.sim_parameters}
+        # The run's settings come later, as parameters (GraphEvaluator): the same path
+        # as for external workers.
+        sim_params = {"mode": "lockstep", "autostart": False}
         if self.composed:
             self.processes = [self._spawn(node_command("evolution_manager.pair", self.namespace,
                                                        sim_params), "pair")]
