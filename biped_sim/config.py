@@ -39,6 +39,12 @@ class SimConfig:
     body_mass: float | None = setting(None, doc="body mass override, kg", exclusive_minimum=0.0)
     muscle_strength_scale: float = setting(1.0, doc="multiplies every muscle's torque limit "
                                            "(0 = all muscles off)", minimum=0.0)
+    contact_sensing: str = setting(
+        "last_substep", choices=("last_substep", "control_step"),
+        doc="what a contact flag (and the fall rule) sees: the contacts after the control "
+            "step's last physics substep, or any contact during any of its substeps (a touch "
+            "sensor that integrates over the control period: no -1 when a foot bounces "
+            "off the ground for one substep)")
 
     def validate(self, source: str, prefix: str) -> None:
         if self.physics_hz % self.control_hz:

@@ -151,6 +151,7 @@ class Skeleton:
         self.model = model.with_strength_scale(self.sim.muscle_strength_scale)
         self.dt = 1.0 / self.sim.physics_hz
         self.substeps = self.sim.substeps
+        self._touched_earlier: set[int] = set()   # contacts of the last step's earlier substeps
         self.client = p.connect(p.DIRECT)
         cid = self.client
         # Must come first: bit-identical saveState/restoreState replays.
@@ -268,11 +269,13 @@ class Skeleton:
         p.performCollisionDetection(physicsClientId=cid)
         p.restoreState(self._state, physicsClientId=cid)
         p.performCollisionDetection(physicsClientId=cid)
+        self._touched_earlier = set()
         self._read_all()
 
     def refresh(self) -> None:
         """Re-read the joint states after changing them from outside (resetJointState)."""
         p.performCollisionDetection(physicsClientId=self.client)
+        self._touched_earlier = set()
         self._read_all()
 
     def _read_all(self) -> None:
@@ -286,6 +289,8 @@ class Skeleton:
         """One control step: ``substeps`` physics steps, the muscle PID run before each."""
         cid, robot, ids = self.client, self.robot, self.joint_ids
         q, qd = self.q, self.qd
+        every_substep = self.sim.contact_sensing == "control_step"
+        touched: set[int] = set()
         for k in range(self.substeps):
             if k:
                 # Tuples go straight into the numpy PID (no array building here).
@@ -295,9 +300,16 @@ class Skeleton:
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=torque.tolist(),
                                         physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
+            if every_substep and k + 1 < self.substeps:
+                touched |= self._touching_now()
+        self._touched_earlier = touched
         self._read_all()
 
     def ground_contact_links(self) -> set[int]:
+        """Links touching the ground now, or during the last control step (contact_sensing)."""
+        return self._touching_now() | self._touched_earlier
+
+    def _touching_now(self) -> set[int]:
         points = p.getContactPoints(self.robot, self.plane, physicsClientId=self.client)
         return {pt[3] for pt in points}
 

@@ -73,10 +73,14 @@ def gait_fitness(summary: dict, config) -> float:
 
     The distance is weighted by stepping = min(1, steps * nominal / distance): a
     walker with an alternating step per nominal_step_length keeps all of it, a
-    hopper or slider only unstepped_weight of it.
+    hopper or slider only unstepped_weight of it.  With a speed cap, distance
+    beyond speed_cap * time survived is not counted.
     """
     fit = config.fitness
     distance = max(float(summary["distance"]), 0.0)
+    if fit.speed_cap > 0.0:
+        survived_s = int(summary["steps"]) / config.sim.control_hz
+        distance = min(distance, fit.speed_cap * survived_s)
     steps = int(summary["gait_steps"])
     stepping = min(1.0, steps * fit.nominal_step_length / max(distance, fit.nominal_step_length))
     weight = fit.unstepped_weight + (1.0 - fit.unstepped_weight) * stepping

@@ -22,6 +22,7 @@ from pathlib import Path
 from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, load_run_config, override,
                                           save_run_config)
 from evolution_manager.run_dir import RunDirectory
+from evolution_manager.checkpoint import CheckpointError
 from msg_config.config import ConfigError
 
 
@@ -30,6 +31,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--config", default=None,
                         help=f"preset name or YAML path (default: {DEFAULT_PRESET})")
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint")
+    parser.add_argument("--init-from", metavar="RUN_DIR",
+                        help="start a new run (a curriculum stage) from another run's last "
+                             "checkpoint: its genomes and species, scored afresh")
     parser.add_argument("--generations", type=int, help="total generations of the run")
     parser.add_argument("--population", type=int, help="population size")
     parser.add_argument("--workers", type=int, help="parallel worker pairs (default: core count)")
@@ -52,7 +56,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 def cli_overrides(args: argparse.Namespace) -> dict:
     pairs = {"run.generations": args.generations, "neat.population_size": args.population,
              "run.workers": args.workers, "seed": args.seed, "episode.max_steps": args.max_steps,
-             "run.backend": args.backend, "run.output_dir": args.output_dir, "run.name": args.name}
+             "run.backend": args.backend, "run.output_dir": args.output_dir, "run.name": args.name,
+             "run.init_from": args.init_from}
     if args.no_render:
         pairs["run.render"] = False
     return {k: v for k, v in pairs.items() if v is not None}
@@ -165,6 +170,25 @@ def make_backend(config: RunConfig, args, run: RunDirectory, say):
 
 # ------------------------------------------------------------------------ main
 
+def initial_population(config: RunConfig, say=print):
+    """Random genomes, or another run's last population (``run.init_from``)."""
+    from evolution_manager.population import Population
+    num_inputs = len(config.inputs.names())
+    if not config.run.init_from:
+        return Population(config.neat, num_inputs, 11, config.seed)
+    source = Path(config.run.init_from)
+    checkpoint = RunDirectory.open(source).latest_checkpoint() if source.is_dir() else source
+    previous = Population.load_checkpoint(checkpoint)
+    if previous.num_inputs != num_inputs or previous.num_outputs != 11:
+        raise ConfigError(checkpoint, "run.init_from",
+                          f"a population with {num_inputs} inputs and 11 outputs "
+                          f"(inputs: {', '.join(config.inputs.names())})",
+                          f"{previous.num_inputs} inputs, {previous.num_outputs} outputs")
+    say(f"[evolve] generation 0 = {checkpoint} ({len(previous.genomes)} genomes of its "
+        f"generation {previous.generation})")
+    return Population.start_stage(previous, config.neat, config.seed)
+
+
 def evolve(config: RunConfig, args, say=print) -> RunDirectory:
     from evolution_manager.population import Population
     if args.resume:
@@ -174,10 +198,11 @@ def evolve(config: RunConfig, args, say=print) -> RunDirectory:
         save_run_config(config, run.path / "config.yaml")
         say(f"[evolve] resuming {run.path} at generation {population.generation + 1}")
     else:
+        population = initial_population(config, say)
         run = RunDirectory.create(config, args.config or DEFAULT_PRESET)
-        num_inputs = len(config.inputs.names())
-        population = Population(config.neat, num_inputs, 11, config.seed)
         say(f"[evolve] run directory {run.path}")
+        if config.run.init_from:
+            run.save_checkpoint(population)   # the stage's start: resumable, self-contained
     say(f"[evolve] population {config.neat.population_size}, {config.run.generations} generations, "
         f"episodes of up to {config.episode.max_steps} steps, seed {config.seed}")
     backend = make_backend(config, args, run, say)
@@ -240,6 +265,9 @@ def main(argv: list[str] | None = None) -> int:
         evolve(config, args)
     except ConfigError as exc:
         print(f"evolve: configuration error: {exc}", file=sys.stderr)
+        return 2
+    except (CheckpointError, FileNotFoundError, FileExistsError) as exc:
+        print(f"evolve: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("\n[evolve] interrupted: workers stopped; the last complete generation's checkpoint "

@@ -189,6 +189,36 @@ class Population:
         from evolution_manager.checkpoint import load_checkpoint
         return load_checkpoint(path)
 
+    @classmethod
+    def start_stage(cls, source: "Population", config: NeatConfig, seed: int) -> "Population":
+        """Generation 0 of a new stage (a curriculum step) made of another run's population.
+
+        Genomes, species and innovation numbers carry over; everything measured
+        under the old task is dropped (fitness histories, stagnation, the best
+        genome), because the new stage may score differently, and the random
+        generators restart from ``seed``.  The new ``config`` applies from here
+        on (a different population size takes effect at the first reproduction).
+        """
+        stage = cls.__new__(cls)
+        stage.config = config
+        stage.num_inputs, stage.num_outputs = source.num_inputs, source.num_outputs
+        stage.seed = int(seed)
+        stage.rng = random.Random(stage.seed)
+        stage.np_rng = np.random.Generator(np.random.PCG64(stage.seed))
+        stage.generation = 0
+        stage.total_evaluations = 0
+        stage.next_key = source.next_key
+        stage.best_genome = None
+        stage.generation_champion = None
+        stage.stall = StallRecord()
+        stage.tracker = source.tracker
+        stage.genomes = [g.copy() for g in source.genomes]
+        for genome in stage.genomes:
+            genome.fitness = None
+        stage.species_set = SpeciesSet(source.species_set.threshold)
+        stage.species_set.speciate(stage.genomes, 0, config, stage.rng)
+        return stage
+
     @property
     def species(self) -> dict:
         return self.species_set.species

@@ -39,6 +39,9 @@ class RunSettings:
     render: bool = setting(True, doc="render the champion (walk.png, walk.gif) and plots at the end")
     render_max_steps: int = setting(1200, minimum=1, doc="at most this many steps are rendered")
     fitness_threshold: Optional[float] = setting(None, doc="stop early once the best fitness reaches this")
+    init_from: str = setting(
+        "", doc="start generation 0 from this run directory's latest checkpoint (or this "
+                "checkpoint file) instead of random genomes: a curriculum stage; empty = no")
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,10 @@ class FitnessConfig:
                                       doc="gait mode: share of the distance kept with no steps")
     survival_bonus: float = setting(1.0, minimum=0.0,
                                     doc="gait mode: metres credited for surviving the whole episode")
+    speed_cap: float = setting(
+        0.0, minimum=0.0,
+        doc="gait mode: distance counts at most speed_cap * time survived (m/s; 0 = no cap), so "
+            "running faster than a walk earns nothing and lasting longer is the only way up")
 
 
 @dataclass(frozen=True)

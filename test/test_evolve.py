@@ -153,6 +153,11 @@ def test_fitness_modes_score_the_same_summary_as_documented():
     hopper = {**summary, "distance": 10.0, "gait_steps": 4}   # 4 steps for 10 m: 20 % stepped
     assert score_summary(hopper, gait) == pytest.approx(10.0 * (0.2 + 0.8 * 0.2) + 0.4 + 0.5)
     assert score_summary({**summary, "distance": -3.0, "gait_steps": 0, "steps": 0}, gait) == 1e-6
+    # A 1 m/s cap: 5000 steps at 60 Hz is 83.3 s, so 100 m counts as 83.3 m (fully stepped).
+    capped = override(gait, **{"fitness.speed_cap": 1.0})
+    runner = {**summary, "distance": 100.0, "gait_steps": 400}
+    assert score_summary(runner, capped) == pytest.approx(5000 / 60 + 40.0 + 0.5)
+    assert score_summary(summary, capped) == score_summary(summary, gait)   # under the cap
 
 
 def test_make_deploy_replays_the_shipped_champion_identically(tmp_path):
@@ -202,3 +207,26 @@ def test_ros_parameters_and_params_files_configure_the_manager(tmp_path):
     done = evolve(tmp_path, *common, "--name", "c", "--ros-args", "-p", "run.generatons:=2",
                   check=False)
     assert done.returncode == 2 and "run.generatons" in done.stderr
+
+
+def test_init_from_starts_a_new_stage_from_another_runs_population(graph_run, tmp_path):
+    inproc = [*TINY, "--backend", "inprocess"]
+    evolve(tmp_path, *inproc, "--generations", "2", "--init-from", str(graph_run),
+           "--seed", "7", "--name", "stage")
+    stage = tmp_path / "stage"
+    source = json.loads((graph_run / "checkpoints" / "gen-0004.json").read_text())
+    start = json.loads((stage / "checkpoints" / "gen-0000.json").read_text())
+    assert start["genomes"] == source["genomes"] and start["generation"] == 0
+    assert start["seed"] == 7 and start["best_genome"] is None
+    assert [r[0] for r in fitness_rows(stage)] == [0, 1]
+    # A stage is an ordinary run: cut to its start and resumed, it ends the same.
+    for name in ("gen-0001.json", "gen-0002.json"):
+        (stage / "checkpoints" / name).unlink()
+    full = fitness_rows(stage)
+    evolve(tmp_path, "--resume", str(stage), "--workers", "2", "--quiet", "--no-render")
+    assert fitness_rows(stage) == full
+    # A population bred for other inputs is refused before anything is written.
+    done = evolve(tmp_path, *inproc, "--init-from", str(graph_run), "--name", "wrong",
+                  "--config", "walker", check=False)
+    assert done.returncode == 2 and "run.init_from" in done.stderr and "4 inputs" in done.stderr
+    assert not (tmp_path / "wrong").exists()
