@@ -246,3 +246,23 @@ def test_gait_counter_ignores_shuffles_shorter_than_the_minimum():
     gait.update(left, np.array(x))
     gait.update(both, np.array([x[0], x[0] + 0.3]))  # a real step: the right foot 0.3 m ahead
     assert gait.steps == 1 and gait.mean_length() == pytest.approx(0.3)
+
+
+def test_control_step_contact_sensing_sees_touches_between_control_steps():
+    """Same physics, flags from every substep: never fewer contacts, and some bounces seen."""
+    flags = {}
+    for mode in ("last_substep", "control_step"):
+        runner = EpisodeRunner(sim=SimConfig(contact_sensing=mode),
+                               episode=EpisodeConfig(max_steps=600).only_rules())
+        controller = SineController(runner, frequency=1.6, amplitude_deg=40.0)
+        obs, seen, positions = runner.reset(), [], []
+        while not runner.done:
+            obs = runner.step(controller(obs))
+            seen.append(obs.flags.copy())
+            positions.append(obs.body_positions.copy())
+        runner.close()
+        flags[mode] = (np.array(seen), np.array(positions))
+    last, every = flags["last_substep"], flags["control_step"]
+    np.testing.assert_array_equal(last[1], every[1])      # sensing never changes the physics
+    assert (every[0] >= last[0]).all()
+    assert (every[0] > last[0]).any()
