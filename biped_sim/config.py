@@ -90,6 +90,16 @@ class FallRule:
 
 
 @dataclass(frozen=True)
+class StalledRule:
+    enabled: bool = setting(False, doc="end when the centre of mass has moved forward less "
+                            "than min_progress over the last window_steps (beyond the paper: "
+                            "standing still for the rest of a long episode teaches nothing "
+                            "and costs the most CPU)")
+    window_steps: int = setting(600, minimum=1, doc="control steps looked back (600 = 10 s)")
+    min_progress: float = setting(0.5, minimum=0.0, doc="metres forward the window must hold")
+
+
+@dataclass(frozen=True)
 class EpisodeConfig:
     max_steps: int = setting(10000, doc="control steps per episode (10,000 at 60 Hz = 166.7 s)",
                              minimum=1)
@@ -101,6 +111,7 @@ class EpisodeConfig:
     target_out_of_limits: TargetLimitsRule = setting(default_factory=TargetLimitsRule,
                                                      doc="termination rule")
     fall: FallRule = setting(default_factory=FallRule, doc="termination rule")
+    stalled: StalledRule = setting(default_factory=StalledRule, doc="termination rule")
     min_step_length: float = setting(
         0.1, minimum=0.0, doc="a touchdown counts as a step (gait statistics, the 'gait' "
                               "fitness) only if it lands this far (m) ahead of the other "
@@ -115,7 +126,7 @@ class EpisodeConfig:
         return dataclasses.replace(self, **changes)
 
 
-RULE_NAMES = ("both_feet_off", "feet_behind", "target_out_of_limits", "fall")
+RULE_NAMES = ("both_feet_off", "feet_behind", "target_out_of_limits", "fall", "stalled")
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ joint limits -> "target_out_of_limits" when that rule is on, else clipped.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 from dataclasses import dataclass
 
@@ -22,7 +23,7 @@ from biped_sim.skeleton import Skeleton
 from msg_config.interface import BODY_NAMES, FLAG_CONTACT, FLAG_NO_CONTACT, NUM_JOINTS
 
 TERMINATION_REASONS = ("max_steps", "both_feet_off", "feet_behind", "target_out_of_limits",
-                       "fall", "invalid_targets")
+                       "fall", "stalled", "invalid_targets")
 # Targets this close outside a limit still count as inside (float round trips).
 LIMIT_TOLERANCE = 1e-9
 
@@ -126,6 +127,8 @@ class EpisodeRunner:
         self._start_feet_x = None
         self._start_com_x = None
         self.observation = self._observe()
+        self._com_x_history = collections.deque([self._start_com_x],
+                                                maxlen=self.episode.stalled.window_steps + 1)
         self._gait = GaitCounter(self.observation.flags, self.episode.min_step_length)
         return self.observation
 
@@ -235,5 +238,13 @@ class EpisodeRunner:
         elif (rules.feet_behind.enabled and self.step_count > rules.feet_behind.warmup_steps
               and (obs.feet_x < 0).all()):
             self._end("feet_behind")
+        elif rules.stalled.enabled and self._stalled(obs):
+            self._end("stalled")
         elif self.step_count >= rules.max_steps:
             self._end("max_steps")
+
+    def _stalled(self, obs) -> bool:
+        history = self._com_x_history
+        history.append(float(obs.com[0]))
+        full = len(history) == history.maxlen
+        return full and history[-1] - history[0] < self.episode.stalled.min_progress

@@ -266,3 +266,25 @@ def test_control_step_contact_sensing_sees_touches_between_control_steps():
     np.testing.assert_array_equal(last[1], every[1])      # sensing never changes the physics
     assert (every[0] >= last[0]).all()
     assert (every[0] > last[0]).any()
+
+
+def test_stalled_rule_ends_a_standing_episode_after_its_window():
+    from biped_sim.config import StalledRule
+    def run(**rule):
+        episode = EpisodeConfig(max_steps=900, stalled=StalledRule(enabled=True, **rule))
+        with EpisodeRunner(episode=episode.only_rules("stalled")) as r:
+            return r.run(StandController(r))
+    standing = run(window_steps=300, min_progress=0.5)
+    assert standing.reason == "stalled" and standing.steps == 300
+
+
+def test_stalled_rule_leaves_a_walker_alone():
+    """The shipped walker never stalls, so the rule changes nothing of its episode."""
+    from evolution_manager.biped_task import make_runner, run_episode
+    from evolution_manager.run_config import override, run_config_from_dict
+    from neat_brain.genome import load_genome
+    genome = load_genome(ROOT / "neat_brain" / "champions" / "walker.json")
+    config = run_config_from_dict(genome.metadata["sim_settings"])
+    watched = override(config, **{"episode.stalled.enabled": True})
+    results = [run_episode(make_runner(c), genome, c).info for c in (config, watched)]
+    assert results[0] == results[1] and results[0]["reason"] == "both_feet_off"

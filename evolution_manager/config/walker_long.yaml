@@ -11,6 +11,10 @@ episode:
     grace_steps: 3           # 50 ms: contact flickers at heel strike (longer lets it hop)
   feet_behind:
     warmup_steps: 60         # 1 s to get going
+  stalled:                   # standing still ends it: a stander costs 166.7 s of physics
+    enabled: true
+    window_steps: 600        # 10 s
+    min_progress: 1.0        # m of centre-of-mass progress per 10 s (0.1 m/s)
   fall:                      # only the feet may touch the ground: no knee-walking or crawling
     bodies: [torso, head, left_upper_arm, left_forearm, right_upper_arm, right_forearm,
              left_thigh, left_shank, right_thigh, right_shank]
