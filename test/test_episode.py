@@ -287,4 +287,4 @@ def test_stalled_rule_leaves_a_walker_alone():
     config = run_config_from_dict(genome.metadata["sim_settings"])
     watched = override(config, **{"episode.stalled.enabled": True})
     results = [run_episode(make_runner(c), genome, c).info for c in (config, watched)]
-    assert results[0] == results[1] and results[0]["reason"] == "both_feet_off"
+    assert results[0] == results[1] and results[0]["distance"] > 50.0
