@@ -62,6 +62,18 @@ def test_graph_and_in_process_backends_give_bit_identical_runs(graph_run, tmp_pa
         (graph_run / "champion.json").read_text()
 
 
+def test_experiment_3_settings_run_the_same_through_the_graph(tmp_path):
+    """Extra inputs, gait fitness with a speed cap, the stalled rule, contact sensing."""
+    args = ["--config", "walker_long", "--population", "12", "--max-steps", "700",
+            "--workers", "2", "--no-render", "--quiet", "--generations", "2"]
+    sensing = ["--ros-args", "-p", "sim.contact_sensing:=control_step"]
+    evolve(tmp_path, *args, "--name", "graph", *sensing, domain_offset=15)
+    evolve(tmp_path, *args, "--name", "inproc", "--backend", "inprocess", *sensing)
+    rows = fitness_rows(tmp_path / "graph")
+    assert rows == fitness_rows(tmp_path / "inproc")
+    assert "control_step" in (tmp_path / "graph" / "config.yaml").read_text()
+
+
 def test_resume_continues_exactly_as_if_uninterrupted(graph_run, tmp_path):
     evolve(tmp_path, *TINY, "--generations", "2", "--name", "split", "--backend", "inprocess")
     evolve(tmp_path, "--resume", str(tmp_path / "split"), "--generations", "4", "--workers", "2",
