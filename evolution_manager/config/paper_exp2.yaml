@@ -1,12 +1,8 @@
 # Experiment 2 of the paper (section 5.2): population 466, 100 generations,
 # 10,000-step episodes, 2 foot-flag inputs, 11 target-angle outputs, the
 # paper's fitness and its three early-termination rules (plus fall detection),
-# random initial topologies grouped into species by K-means.  Two settings the
-# paper leaves open are chosen by measurement (README, "Results"): contacts are
-# sensed over the whole control step, and weight mutations are small steps.
+# random initial topologies grouped into species by K-means.
 seed: 1
-sim:
-  contact_sensing: control_step   # a foot bouncing for one substep still reads +1
 episode:
   max_steps: 10000
 neat:
@@ -15,7 +11,6 @@ neat:
   initial_speciation: kmeans
   kmeans_species: 15
   weight_init_stdev: 0.3
-  weight_perturb_power: 0.2       # NEAT's 0.5 saturates the steep sigmoid's outputs
   dynamic_threshold: true
   target_species: 15
 run:
