@@ -13,6 +13,9 @@ Writes, for the runs of one experiment (one run per seed):
     table.md, table.json   one row per seed (the README's results table)
 Each champion's episode is replayed in-process to report what it does: distance,
 steps survived, termination reason, alternating steps and their mean length.
+A run started from another (``run.init_from``, a curriculum stage) counts the
+generations and wall time of every stage before it ("300+100"), and their stats
+are kept as ``seed<N>/stage<K>/stats.jsonl``.
 """
 
 from __future__ import annotations
@@ -29,6 +32,21 @@ from evolution_manager.statistics import read_stats
 from neat_brain.genome import load_genome
 
 
+def stage_chain(run_dir: Path) -> list[Path]:
+    """The run directories of every stage that led to ``run_dir``, first stage first."""
+    chain = [Path(run_dir)]
+    while True:
+        source = load_run_config(chain[0] / "config.yaml").run.init_from
+        if not source:
+            return chain
+        source = Path(source)
+        earlier = source if source.is_dir() else source.parent.parent   # <run>/checkpoints/x.json
+        if not (earlier / "config.yaml").is_file() or earlier in chain:
+            raise FileNotFoundError(f"{chain[0]}: run.init_from {source} is not a run directory "
+                                    "here (curate from the folder the runs were made in)")
+        chain.insert(0, earlier)
+
+
 def replay(run_dir: Path) -> dict:
     config = load_run_config(run_dir / "config.yaml")
     champion = load_genome(run_dir / "champion.json")
@@ -38,10 +56,13 @@ def replay(run_dir: Path) -> dict:
     finally:
         runner.close()
     stats = read_stats(run_dir)
+    stage_stats = [read_stats(stage) for stage in stage_chain(run_dir)]
+    generations = "+".join(str(len(rows)) for rows in stage_stats)
     return {"run": run_dir.name, "seed": config.seed, "distance_m": result["fitness"],
             "steps": result["steps"], "sim_time_s": result["sim_time"],
-            "reason": result["reason"], "generations": len(stats),
-            "wall_time_s": sum(r["wall_time"] for r in stats),
+            "reason": result["reason"],
+            "generations": int(generations) if len(stage_stats) == 1 else generations,
+            "wall_time_s": sum(r["wall_time"] for rows in stage_stats for r in rows),
             "hidden_nodes": champion.num_hidden(), "enabled_connections": champion.num_enabled(),
             "gait_steps": result["gait_steps"], "mean_step_length_m": result["mean_step_length"],
             "champion_generation": next((r["generation"] for r in stats
@@ -71,6 +92,10 @@ def curate(run_dirs: list[Path], out: Path, render_steps: int = 1200) -> list[di
         seed_dir.mkdir(exist_ok=True)
         for name in ("stats.jsonl", "stats.csv", "champion.json"):
             shutil.copy(run / name, seed_dir / name)
+        for number, stage in enumerate(stage_chain(run)[:-1], start=1):
+            (seed_dir / f"stage{number}").mkdir(exist_ok=True)
+            for name in ("config.yaml", "stats.jsonl", "stats.csv"):
+                shutil.copy(stage / name, seed_dir / f"stage{number}" / name)
     best_index = max(range(len(rows)), key=lambda i: rows[i]["distance_m"])
     best = run_dirs[best_index]
     plot_fitness({f"seed {r['seed']}": run for r, run in zip(rows, run_dirs)}, out / "fitness.png",

@@ -237,6 +237,15 @@ def test_init_from_starts_a_new_stage_from_another_runs_population(graph_run, tm
     full = fitness_rows(stage)
     evolve(tmp_path, "--resume", str(stage), "--workers", "2", "--quiet", "--no-render")
     assert fitness_rows(stage) == full
+    # Curated, the stage counts the generations and time of the stage before it.
+    from evolution_manager.results import curate
+    row, = curate([stage], tmp_path / "results", render_steps=60)
+    assert row["generations"] == "4+2" and row["seed"] == 7
+    # The paper's fitness is the distance, and the replay is exact.
+    assert row["distance_m"] == json.loads((stage / "champion.json").read_text())["fitness"]
+    assert (tmp_path / "results" / "seed7" / "stage1" / "stats.jsonl").read_text() == \
+        (graph_run / "stats.jsonl").read_text()
+    assert "| 4+2 |" in (tmp_path / "results" / "table.md").read_text()
     # A population bred for other inputs is refused before anything is written.
     done = evolve(tmp_path, *inproc, "--init-from", str(graph_run), "--name", "wrong",
                   "--config", "walker", check=False)
