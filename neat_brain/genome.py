@@ -268,10 +268,21 @@ def parse_json(text: str, source: Any) -> Any:
                                         f"{exc.lineno} column {exc.colno}") from None
 
 
+def _process_umask() -> int:
+    mask = os.umask(0o022)   # reading the umask means setting it: done once, at import
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _process_umask()
+
+
 def write_text_atomic(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        # mkstemp makes the file 0600; a genome or checkpoint is an ordinary file (umask).
+        os.fchmod(fd, 0o666 & ~_UMASK)
         with os.fdopen(fd, "w") as handle:
             handle.write(text)
         os.replace(tmp, path)

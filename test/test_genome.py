@@ -127,3 +127,13 @@ def test_save_refuses_nan_weight(tmp_path):
     with pytest.raises(ValueError):
         save_genome(tmp_path / "g.json", g)
     assert not (tmp_path / "g.json").exists()
+
+
+def test_saved_genomes_are_ordinary_files_not_private_temp_files(tmp_path):
+    import os
+    import stat
+    from neat_brain.genome import fully_connected, save_genome
+    path = save_genome(tmp_path / "g.json", fully_connected(0, 2, 11, lambda s, t: 0.5))
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
