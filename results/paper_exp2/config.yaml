@@ -9,6 +9,7 @@ sim:
   stature: null
   body_mass: null
   muscle_strength_scale: 1.0
+  contact_sensing: control_step
 episode:
   max_steps: 10000
   fitness_eps: 1.0e-06
@@ -25,11 +26,23 @@ episode:
     bodies:
     - head
     - torso
+  stalled:
+    enabled: false
+    window_steps: 600
+    min_progress: 0.5
+  min_step_length: 0.1
 inputs:
   extra: []
 brain:
   output_map: widened
   output_margin: 0.05
+fitness:
+  mode: paper
+  step_bonus: 0.1
+  nominal_step_length: 0.5
+  unstepped_weight: 0.2
+  survival_bonus: 1.0
+  speed_cap: 0.0
 neat:
   population_size: 466
   initial_population: random
@@ -82,9 +95,11 @@ run:
   render: true
   render_max_steps: 1200
   fitness_threshold: null
+  init_from: ''
 graph:
   namespace_prefix: w
   telemetry_every: 0
   startup_timeout_s: 60.0
+  request_timeout_s: 10.0
   episode_timeout_s: 0.0
   max_attempts: 5
