@@ -1,4 +1,4 @@
-seed: 3
+seed: 2
 sim:
   physics_hz: 240
   control_hz: 60
@@ -96,16 +96,16 @@ neat:
   fitness_threshold: null
   invalid_fitness: 0.0
 run:
-  generations: 74
+  generations: 250
   backend: inprocess
-  workers: 1
+  workers: 2
   checkpoint_every: 1
   output_dir: runs
-  name: walker_long-seed3
+  name: walker_long-seed2
   render: true
   render_max_steps: 1200
   fitness_threshold: null
-  init_from: runs/walker-seed3
+  init_from: runs/walker-seed2
 graph:
   namespace_prefix: w
   telemetry_every: 0

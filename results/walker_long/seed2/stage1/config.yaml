@@ -1,0 +1,108 @@
+seed: 2
+sim:
+  physics_hz: 240
+  control_hz: 60
+  solver_iterations: 20
+  ground_friction: 0.8
+  self_collision: true
+  model_file: null
+  stature: null
+  body_mass: null
+  muscle_strength_scale: 1.0
+episode:
+  max_steps: 2400
+  fitness_eps: 1.0e-06
+  both_feet_off:
+    enabled: true
+    grace_steps: 3
+  feet_behind:
+    enabled: true
+    warmup_steps: 60
+  target_out_of_limits:
+    enabled: true
+  fall:
+    enabled: true
+    bodies:
+    - torso
+    - head
+    - left_upper_arm
+    - left_forearm
+    - right_upper_arm
+    - right_forearm
+    - left_thigh
+    - left_shank
+    - right_thigh
+    - right_shank
+  min_step_length: 0.1
+inputs:
+  extra:
+  - torso_pitch
+  - torso_pitch_velocity
+brain:
+  output_map: limits
+  output_margin: 0.05
+fitness:
+  mode: gait
+  step_bonus: 0.1
+  nominal_step_length: 0.5
+  unstepped_weight: 0.2
+  survival_bonus: 1.0
+neat:
+  population_size: 150
+  initial_population: random
+  initial_connection_prob: 0.5
+  initial_hidden_max: 3
+  initial_extra_connections_max: 3
+  initial_speciation: kmeans
+  kmeans_species: 10
+  kmeans_iterations: 50
+  weight_init_stdev: 0.3
+  weight_max: 8.0
+  weight_mutation_rate: 0.8
+  weight_perturb_prob: 0.9
+  weight_perturb_power: 0.2
+  weight_replace_stdev: 1.0
+  add_node_rate: 0.03
+  add_connection_rate: 0.05
+  allow_recurrent: true
+  add_connection_attempts: 20
+  toggle_enable_rate: 0.0
+  crossover_rate: 0.75
+  mate_only_prob: 0.2
+  crossover_average_prob: 0.0
+  disabled_gene_inheritance: 0.75
+  interspecies_mating_rate: 0.001
+  compatibility_excess_coefficient: 1.0
+  compatibility_disjoint_coefficient: 1.0
+  compatibility_weight_coefficient: 0.4
+  compatibility_threshold: 3.0
+  normalize_min_genes: 20
+  dynamic_threshold: true
+  target_species: 10
+  threshold_step: 0.3
+  threshold_min: 0.3
+  survival_threshold: 0.2
+  elitism_min_species_size: 5
+  stagnation_generations: 15
+  population_stall_generations: 20
+  stall_keep_species: 2
+  activation_slope: 4.9
+  fitness_threshold: null
+  invalid_fitness: 0.0
+run:
+  generations: 300
+  backend: inprocess
+  workers: 2
+  checkpoint_every: 1
+  output_dir: runs
+  name: walker-seed2
+  render: true
+  render_max_steps: 1200
+  fitness_threshold: null
+graph:
+  namespace_prefix: w
+  telemetry_every: 0
+  startup_timeout_s: 60.0
+  request_timeout_s: 10.0
+  episode_timeout_s: 0.0
+  max_attempts: 5
