@@ -19,10 +19,10 @@ import sys
 import time
 from pathlib import Path
 
+from evolution_manager.checkpoint import CheckpointError
 from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, load_run_config, override,
                                           save_run_config)
 from evolution_manager.run_dir import RunDirectory
-from evolution_manager.checkpoint import CheckpointError
 from msg_config.config import ConfigError
 
 
@@ -33,7 +33,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint")
     parser.add_argument("--init-from", metavar="RUN_DIR",
                         help="start a new run (a curriculum stage) from another run's last "
-                             "checkpoint: its genomes and species, scored afresh")
+                             "checkpoint: its genomes, re-speciated and scored afresh")
     parser.add_argument("--generations", type=int, help="total generations of the run")
     parser.add_argument("--population", type=int, help="population size")
     parser.add_argument("--workers", type=int, help="parallel worker pairs (default: core count)")

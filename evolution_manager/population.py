@@ -32,6 +32,18 @@ class Population:
     def __init__(self, config: NeatConfig, num_inputs: int, num_outputs: int, seed: int = 0):
         if num_inputs < 0 or num_outputs < 1:
             raise ValueError("need num_inputs >= 0 and num_outputs >= 1")
+        self._start_fresh(config, num_inputs, num_outputs, seed)
+        self.next_key = 0
+        self.tracker = InnovationTracker(next_innovation=0,
+                                         next_node_id=num_inputs + 1 + num_outputs)
+        self.species_set = SpeciesSet(config.compatibility_threshold)
+        self.genomes: list[Genome] = [self._initial_genome() for _ in
+                                      range(config.population_size)]
+        self._initial_speciation()
+
+    def _start_fresh(self, config: NeatConfig, num_inputs: int, num_outputs: int,
+                     seed: int) -> None:
+        """Generation 0's bookkeeping: config, seeded generators, no history yet."""
         self.config = config
         self.num_inputs = num_inputs
         self.num_outputs = num_outputs
@@ -40,16 +52,9 @@ class Population:
         self.np_rng = np.random.Generator(np.random.PCG64(self.seed))
         self.generation = 0
         self.total_evaluations = 0
-        self.next_key = 0
         self.best_genome: Optional[Genome] = None
         self.generation_champion: Optional[Genome] = None   # best of the last evaluated gen
         self.stall = StallRecord()
-        self.tracker = InnovationTracker(next_innovation=0,
-                                         next_node_id=num_inputs + 1 + num_outputs)
-        self.species_set = SpeciesSet(config.compatibility_threshold)
-        self.genomes: list[Genome] = [self._initial_genome() for _ in
-                                      range(config.population_size)]
-        self._initial_speciation()
 
     # ---------------------------------------------------------------- generation 0
     def _new_key(self) -> int:
@@ -193,24 +198,17 @@ class Population:
     def start_stage(cls, source: "Population", config: NeatConfig, seed: int) -> "Population":
         """Generation 0 of a new stage (a curriculum step) made of another run's population.
 
-        Genomes, species and innovation numbers carry over; everything measured
-        under the old task is dropped (fitness histories, stagnation, the best
-        genome), because the new stage may score differently, and the random
-        generators restart from ``seed``.  The new ``config`` applies from here
-        on (a different population size takes effect at the first reproduction).
+        Genomes (fitness cleared), innovation numbers and genome keys carry over;
+        the species are formed afresh by compatibility, starting from the source's
+        threshold.  Everything measured under the old task is dropped (fitness
+        histories, stagnation, the best genome), because the new stage may score
+        differently, and the random generators restart from ``seed``.  The new
+        ``config`` applies from here on (a different population size takes effect
+        at the first reproduction).
         """
         stage = cls.__new__(cls)
-        stage.config = config
-        stage.num_inputs, stage.num_outputs = source.num_inputs, source.num_outputs
-        stage.seed = int(seed)
-        stage.rng = random.Random(stage.seed)
-        stage.np_rng = np.random.Generator(np.random.PCG64(stage.seed))
-        stage.generation = 0
-        stage.total_evaluations = 0
+        stage._start_fresh(config, source.num_inputs, source.num_outputs, seed)
         stage.next_key = source.next_key
-        stage.best_genome = None
-        stage.generation_champion = None
-        stage.stall = StallRecord()
         stage.tracker = source.tracker
         stage.genomes = [g.copy() for g in source.genomes]
         for genome in stage.genomes:

@@ -47,7 +47,8 @@ def stage_chain(run_dir: Path) -> list[Path]:
         chain.insert(0, earlier)
 
 
-def replay(run_dir: Path) -> dict:
+def replay(run_dir: Path, stages: list[Path] | None = None) -> dict:
+    """One table row; ``stages`` is ``stage_chain(run_dir)`` when the caller has it."""
     config = load_run_config(run_dir / "config.yaml")
     champion = load_genome(run_dir / "champion.json")
     runner = make_runner(config)
@@ -55,8 +56,8 @@ def replay(run_dir: Path) -> dict:
         result = runner.run(controller_for(champion, config)).to_dict()
     finally:
         runner.close()
-    stats = read_stats(run_dir)
-    stage_stats = [read_stats(stage) for stage in stage_chain(run_dir)]
+    stage_stats = [read_stats(stage) for stage in (stages or stage_chain(run_dir))]
+    stats = stage_stats[-1]
     generations = "+".join(str(len(rows)) for rows in stage_stats)
     return {"run": run_dir.name, "seed": config.seed, "distance_m": result["fitness"],
             "steps": result["steps"], "sim_time_s": result["sim_time"],
@@ -85,14 +86,15 @@ def curate(run_dirs: list[Path], out: Path, render_steps: int = 1200) -> list[di
     from neat_brain.draw import draw_network
 
     out.mkdir(parents=True, exist_ok=True)
-    rows = [replay(run) for run in run_dirs]
+    chains = [stage_chain(run) for run in run_dirs]
+    rows = [replay(run, chain) for run, chain in zip(run_dirs, chains)]
     shutil.copy(run_dirs[0] / "config.yaml", out / "config.yaml")
-    for run, row in zip(run_dirs, rows):
+    for run, row, chain in zip(run_dirs, rows, chains):
         seed_dir = out / f"seed{row['seed']}"
         seed_dir.mkdir(exist_ok=True)
         for name in ("stats.jsonl", "stats.csv", "champion.json"):
             shutil.copy(run / name, seed_dir / name)
-        for number, stage in enumerate(stage_chain(run)[:-1], start=1):
+        for number, stage in enumerate(chain[:-1], start=1):
             (seed_dir / f"stage{number}").mkdir(exist_ok=True)
             for name in ("config.yaml", "stats.jsonl", "stats.csv"):
                 shutil.copy(stage / name, seed_dir / f"stage{number}" / name)
