@@ -6,6 +6,12 @@ workers, outputs) and ``graph`` (the ROS worker pairs).  A file may leave any
 section or key out: defaults are the paper-faithful settings; the packaged
 ``config/*.yaml`` files are the presets (``quick`` for ``make evolve``,
 ``paper_exp1``/``paper_exp2`` for the paper's experiments).
+
+A file may start from another with ``extends: <preset name or YAML path>``
+(a relative path is relative to the file).  Its own keys are merged over the
+parent's, mapping by mapping; a list or a scalar replaces the parent's value
+whole.  Chains are allowed, cycles are an error.  Run directories store the
+resolved configuration, never the ``extends`` chain.
 """
 
 from __future__ import annotations
@@ -118,7 +124,45 @@ def preset_path(name_or_path: str | os.PathLike) -> Path:
 
 def load_run_config(name_or_path: str | os.PathLike = DEFAULT_PRESET) -> RunConfig:
     path = preset_path(name_or_path)
-    return from_mapping(RunConfig, load_yaml_file(path), source=path)
+    return from_mapping(RunConfig, resolve_extends(path), source=path)
+
+
+def resolve_extends(path: Path, _chain: tuple[Path, ...] = ()) -> dict:
+    """The file's mapping with its ``extends`` parent (recursively) merged underneath."""
+    path = Path(path)
+    data = load_yaml_file(path)
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str) or not parent.strip():
+        raise ConfigError(path, "extends", "a preset name or a YAML path", parent)
+    # A relative path names a file next to this one; a bare name is a preset.
+    relative = path.parent / parent
+    if relative.suffix in (".yaml", ".yml"):
+        parent_path = relative
+    else:
+        try:
+            parent_path = preset_path(parent)
+        except ConfigError as exc:
+            raise ConfigError(path, "extends", exc.expected, parent) from None
+    chain = _chain + (path.resolve(),)
+    if parent_path.resolve() in chain:
+        cycle = " -> ".join(p.name for p in chain + (parent_path.resolve(),))
+        raise ConfigError(path, "extends", "a chain of files without a cycle", cycle)
+    if not parent_path.exists():
+        raise ConfigError(path, "extends", "an existing preset or YAML file", str(parent_path))
+    return merge_mappings(resolve_extends(parent_path, chain), data)
+
+
+def merge_mappings(base: dict, changes: dict) -> dict:
+    """``changes`` over ``base``: nested mappings merged, anything else replaced."""
+    merged = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = merge_mappings(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
 
 
 def run_config_from_dict(data: dict, source: str = "<dict>") -> RunConfig:
