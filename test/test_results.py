@@ -1,0 +1,40 @@
+"""The committed results reproduce: every champion in ``results/`` walks again, in process,
+exactly the distance, steps and ending its table row (and the README) reports."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from evolution_manager.biped_task import controller_for, make_runner  # noqa: E402
+from evolution_manager.run_config import load_run_config  # noqa: E402
+from neat_brain.genome import load_genome  # noqa: E402
+
+RESULTS = ROOT / "results"
+ROWS = [(table.parent.name, row) for table in sorted(RESULTS.glob("*/table.json"))
+        for row in json.loads(table.read_text())]
+
+
+def test_every_experiment_has_a_table():
+    assert {"paper_exp1", "paper_exp2", "walker", "walker_long"} <= {name for name, _ in ROWS}
+
+
+@pytest.mark.parametrize("experiment, row", ROWS,
+                         ids=[f"{name}-seed{row['seed']}" for name, row in ROWS])
+def test_a_committed_champion_replays_its_table_row(experiment, row):
+    config = load_run_config(RESULTS / experiment / "config.yaml")
+    champion = load_genome(RESULTS / experiment / f"seed{row['seed']}" / "champion.json")
+    runner = make_runner(config)
+    try:
+        result = runner.run(controller_for(champion, config)).to_dict()
+    finally:
+        runner.close()
+    assert (result["fitness"], result["steps"], result["reason"], result["gait_steps"]) == \
+        (row["distance_m"], row["steps"], row["reason"], row["gait_steps"])
