@@ -35,7 +35,7 @@ inputs:
   extra: []
 brain:
   output_map: widened
-  output_margin: 0.05
+  output_margin: 0.02
 fitness:
   mode: paper
   step_bonus: 0.1
