@@ -103,6 +103,12 @@ def run_episode(runner: EpisodeRunner, genome: Genome, config) -> EvalResult:
     return EvalResult(fitness=score_summary(summary, config), info=summary)
 
 
+def replay_episode(genome: Genome, config) -> dict:
+    """The genome's whole episode in a world of its own (built and closed here): its summary."""
+    with make_runner(config) as runner:
+        return run_episode(runner, genome, config).info
+
+
 def render_walk(genome: Genome, config, out_dir, max_steps: int) -> dict:
     """walk.png / walk.gif / walk.json of the genome's episode, capped at max_steps."""
     from biped_sim.render import render_episode

@@ -26,7 +26,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from evolution_manager.biped_task import controller_for, make_runner, render_walk
+from evolution_manager.biped_task import render_walk, replay_episode
 from evolution_manager.run_config import load_run_config
 from evolution_manager.statistics import read_stats
 from neat_brain.genome import load_genome
@@ -51,11 +51,7 @@ def replay(run_dir: Path, stages: list[Path] | None = None) -> dict:
     """One table row; ``stages`` is ``stage_chain(run_dir)`` when the caller has it."""
     config = load_run_config(run_dir / "config.yaml")
     champion = load_genome(run_dir / "champion.json")
-    runner = make_runner(config)
-    try:
-        result = runner.run(controller_for(champion, config)).to_dict()
-    finally:
-        runner.close()
+    result = replay_episode(champion, config)
     stage_stats = [read_stats(stage) for stage in (stages or stage_chain(run_dir))]
     stats = stage_stats[-1]
     generations = "+".join(str(len(rows)) for rows in stage_stats)

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from evolution_manager.biped_task import controller_for, make_runner  # noqa: E402
+from evolution_manager.biped_task import replay_episode  # noqa: E402
 from evolution_manager.run_config import load_run_config  # noqa: E402
 from neat_brain.genome import load_genome  # noqa: E402
 
@@ -31,10 +31,6 @@ def test_every_experiment_has_a_table():
 def test_a_committed_champion_replays_its_table_row(experiment, row):
     config = load_run_config(RESULTS / experiment / "config.yaml")
     champion = load_genome(RESULTS / experiment / f"seed{row['seed']}" / "champion.json")
-    runner = make_runner(config)
-    try:
-        result = runner.run(controller_for(champion, config)).to_dict()
-    finally:
-        runner.close()
+    result = replay_episode(champion, config)
     assert (result["fitness"], result["steps"], result["reason"], result["gait_steps"]) == \
         (row["distance_m"], row["steps"], row["reason"], row["gait_steps"])
