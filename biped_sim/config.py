@@ -22,30 +22,34 @@ EXTRA_INPUTS: dict[str, int] = {
     "joint_velocities": NUM_JOINTS,  # rad/s, JOINT_NAMES order
 }
 
-# btMultiBody's default link damping is the single-precision literal 0.04f: in the
-# double-precision engine it is 0.03999999910593033, and 0.04 moves the last bits.
+# btMultiBody's default link damping (physics_v1) is the single-precision literal 0.04f:
+# in the double-precision engine it is 0.03999999910593033, and 0.04 moves the last bits.
 BULLET_DAMPING = 0.03999999910593033
 
 
 @dataclass(frozen=True)
 class EngineConfig:
-    """Every Bullet setting that shapes the motion, stated (defaults: Bullet's own, 3.2.7).
+    """Every Bullet setting that shapes the motion, stated (pybullet 3.2.7).
 
-    The defaults reproduce what the engine did before they were stated, bit for
-    bit; docs/physics.md ("Engine settings") says what each one does and why.
+    The defaults are physics v2's; evolution_manager/config/physics_v1.yaml states
+    the values that reproduce the first physics model (Bullet's own defaults) bit for
+    bit.  docs/physics.md ("Engine settings") says what each one does and why.
     """
 
     max_joint_velocity: float = setting(
-        100.0, exclusive_minimum=0.0,
+        1000.0, exclusive_minimum=0.0,
         doc="Bullet's clamp of every joint coordinate velocity (rad/s, m/s for the root "
             "slides): btMultiBody::m_maxCoordinateVelocity, set with changeDynamics("
-            "maxJointVelocity) on every link")
+            "maxJointVelocity) on every link; far above any muscle's speed (at most 19 "
+            "rad/s), so the muscle's own torque-velocity limit binds first (physics_v1: "
+            "Bullet's 100)")
     linear_damping: float = setting(
-        BULLET_DAMPING, minimum=0.0,
-        doc="Bullet's linear drag of every link (btMultiBody's default, the float 0.04f)")
+        0.0, minimum=0.0,
+        doc="Bullet's linear drag of every link; 0: none (physics_v1: btMultiBody's "
+            "default, the float 0.04f, some 16 times air drag at walking speed)")
     angular_damping: float = setting(
-        BULLET_DAMPING, minimum=0.0,
-        doc="Bullet's angular drag of every link (btMultiBody's default, the float 0.04f)")
+        0.0, minimum=0.0,
+        doc="Bullet's angular drag of every link; 0: none (physics_v1: the float 0.04f)")
     joint_damping: float = setting(
         0.0, minimum=0.0, doc="viscous damping of every muscle joint (N m s/rad; URDF default 0)")
     link_friction: float = setting(
@@ -108,7 +112,8 @@ class EngineConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    physics_hz: int = setting(240, doc="physics substep rate (Hz)", minimum=1)
+    physics_hz: int = setting(960, doc="physics substep rate (Hz; 960 from the convergence "
+                              "study, docs/physics.md; physics_v1: 240)", minimum=1)
     control_hz: int = setting(60, doc="control (sensor/target) rate (Hz); physics_hz must be "
                               "a multiple of it", minimum=1)
     solver_iterations: int = setting(20, doc="PyBullet constraint solver iterations (chosen by "
@@ -121,18 +126,27 @@ class SimConfig:
     stature: float | None = setting(None, doc="body height override, m", exclusive_minimum=0.0)
     body_mass: float | None = setting(None, doc="body mass override, kg", exclusive_minimum=0.0)
     muscle_model: str = setting(
-        "pid_v1", choices=("pid_v1", "hill"),
+        "hill", choices=("pid_v1", "hill"),
         doc="pid_v1: the paper's PID torque, clamped to a symmetric strength; hill: the same "
             "PID as a servo whose command drives per-direction muscles with activation "
             "dynamics, a torque-velocity relation and passive limit torques (docs/physics.md)")
     muscle_strength_scale: float = setting(1.0, doc="multiplies every muscle's torque limit "
                                            "(0 = all muscles off)", minimum=0.0)
     contact_sensing: str = setting(
-        "last_substep", choices=("last_substep", "control_step"),
+        "control_step", choices=("last_substep", "control_step"),
         doc="what a contact flag (and the fall rule) sees: the contacts after the control "
             "step's last physics substep, or any contact during any of its substeps (a touch "
             "sensor that integrates over the control period: no -1 when a foot bounces "
-            "off the ground for one substep)")
+            "off the ground for one substep); with foot_sensing load, the last substep's "
+            "foot force or its mean over the control step")
+    foot_sensing: str = setting(
+        "load", choices=("contact", "load"),
+        doc="what makes a foot flag +1: contact, any contact point with the ground (within "
+            "Bullet's margin, loaded or not); load, the foot's normal ground force above "
+            "foot_load_threshold body weights (a force sensor), read as contact_sensing says")
+    foot_load_threshold: float = setting(
+        0.05, exclusive_minimum=0.0, maximum=1.0,
+        doc="foot_sensing load: the share of body weight above which a foot is loaded")
     engine: EngineConfig = setting(
         default_factory=EngineConfig,
         doc="the Bullet settings that shape the motion, each stated (docs/physics.md)")

@@ -20,7 +20,7 @@ import numpy as np
 from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
 from biped_sim.model import SkeletonModel
 from biped_sim.muscles import make_muscles
-from biped_sim.skeleton import Skeleton
+from biped_sim.skeleton import GRAVITY, Skeleton
 from msg_config.interface import BODY_NAMES, FLAG_CONTACT, FLAG_NO_CONTACT, NUM_JOINTS
 
 TERMINATION_REASONS = ("max_steps", "both_feet_off", "feet_behind", "target_out_of_limits",
@@ -129,6 +129,9 @@ class EpisodeRunner:
         link = self.skeleton.link_of
         self._foot_links = (link["left_foot"], link["right_foot"])
         self._fall_links = frozenset(link[b] for b in self.episode.fall.bodies)
+        # foot_sensing load: the normal force (N) above which a foot is loaded.
+        self._load_floor = (self.sim.foot_load_threshold * self.skeleton.total_mass * GRAVITY
+                            if self.sim.foot_sensing == "load" else None)
         self._need_velocity = "com_x_velocity" in self.inputs.extra
         # Measurement hook (evolution_manager.validate): observer(skeleton, torque) after
         # every physics substep; None (the default) costs one test per substep.
@@ -227,8 +230,7 @@ class EpisodeRunner:
         if self._start_feet_x is None:
             self._start_feet_x = positions[self._feet, 0].copy()
             self._start_com_x = float(com[0])
-        flags = np.array([FLAG_CONTACT if link in contacts else FLAG_NO_CONTACT
-                          for link in self._foot_links])
+        flags = self._foot_flags(contacts)
         self._fallen = not self._fall_links.isdisjoint(contacts)
         inputs = flags
         if self.inputs.extra:
@@ -238,6 +240,19 @@ class EpisodeRunner:
             inputs=inputs, joint_angles=sk.q, joint_velocities=sk.qd,
             joint_torques=self.muscles.torque.copy(), body_positions=positions, com=com,
             torso_pitch=float(sk.root_q[2]), feet_x=positions[self._feet, 0] - self._start_feet_x)
+
+    def _foot_flags(self, contacts: set[int]) -> np.ndarray:
+        """+1 for a foot that touches (foot_sensing contact) or is loaded (load), else -1.
+
+        At step 0 no physics step has run, so Bullet has computed no contact force yet:
+        the reset pose stands on both soles, and the load sensor reads the contacts.
+        """
+        if self._load_floor is None or self.step_count == 0:
+            on = [link in contacts for link in self._foot_links]
+        else:
+            loads = self.skeleton.ground_loads()
+            on = [loads.get(link, 0.0) > self._load_floor for link in self._foot_links]
+        return np.array([FLAG_CONTACT if v else FLAG_NO_CONTACT for v in on])
 
     def _extra_inputs(self, flags, com, velocities) -> np.ndarray:
         sk = self.skeleton

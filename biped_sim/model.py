@@ -150,6 +150,25 @@ class HillJoints:
 
 
 @dataclass(frozen=True)
+class ServoGains:
+    """The hill model's servo gains of one joint kind where they differ from the PID's."""
+
+    kp: float | None = setting(None, minimum=0.0, doc="N m/rad (null: the joint's kp)")
+    ki: float | None = setting(None, minimum=0.0, doc="N m/(rad s) (null: the joint's ki)")
+    kd: float | None = setting(None, minimum=0.0, doc="N m s/rad (null: the joint's kd)")
+
+
+@dataclass(frozen=True)
+class HillServo:
+    neck: ServoGains = setting(default_factory=ServoGains, doc="neck servo gains")
+    shoulder: ServoGains = setting(default_factory=ServoGains, doc="shoulder servo gains")
+    elbow: ServoGains = setting(default_factory=ServoGains, doc="elbow servo gains")
+    hip: ServoGains = setting(default_factory=ServoGains, doc="hip servo gains")
+    knee: ServoGains = setting(default_factory=ServoGains, doc="knee servo gains")
+    ankle: ServoGains = setting(default_factory=ServoGains, doc="ankle servo gains")
+
+
+@dataclass(frozen=True)
 class HillSpec:
     activation_time: float = setting(doc="activation time constant, s", exclusive_minimum=0.0)
     deactivation_time: float = setting(doc="deactivation time constant, s",
@@ -157,6 +176,9 @@ class HillSpec:
     eccentric_plateau: float = setting(doc="torque of a fast lengthening muscle / peak",
                                        minimum=1.0)
     joints: HillJoints = setting(doc="per joint: both directions and the passive limits")
+    servo: HillServo = setting(default_factory=HillServo,
+                               doc="servo gains that differ from the joints' PID gains (the "
+                                   "muscles' activation lag needs more damping: docs/physics.md)")
 
 
 @dataclass(frozen=True)
@@ -234,6 +256,9 @@ class HillModel:
     activation_time: float          # s
     deactivation_time: float        # s
     eccentric_plateau: float
+    servo_kp: np.ndarray            # the servo's gains (the joints' PID gains unless overridden)
+    servo_ki: np.ndarray
+    servo_kd: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -317,10 +342,20 @@ def build_model(spec: ModelFile, source: str, stature: float, body_mass: float) 
                                   for j in JOINT_NAMES]),
         ankle_from_heel=spec.ankle_from_heel,
         arm_y=spec.layout.arm_y * stature, leg_y=spec.layout.leg_y * stature,
-        hill=build_hill(spec.hill, torque_scale))
+        hill=build_hill(spec.hill, torque_scale, joints, damping_scale))
 
 
-def build_hill(spec: HillSpec | None, torque_scale: float) -> HillModel | None:
+def _servo_gain(spec: HillSpec, joints: list, name: str, scale: float) -> np.ndarray:
+    """One servo gain per joint: the hill servo's override, else the joint's PID gain."""
+    values = []
+    for joint, spec_joint in zip(JOINT_NAMES, joints):
+        override = getattr(getattr(spec.servo, JOINT_KIND[joint]), name)
+        values.append(getattr(spec_joint, name) if override is None else override)
+    return np.array(values, dtype=float) * scale
+
+
+def build_hill(spec: HillSpec | None, torque_scale: float, pid_joints: list,
+               damping_scale: float) -> HillModel | None:
     """Resolve the hill section for one body: torques scale like the strengths."""
     if spec is None:
         return None
@@ -342,4 +377,7 @@ def build_hill(spec: HillSpec | None, torque_scale: float) -> HillModel | None:
         passive_extension_torque=col("passive", "extension_torque", torque_scale),
         passive_extension_stiffness=col("passive", "extension_stiffness"),
         activation_time=spec.activation_time, deactivation_time=spec.deactivation_time,
-        eccentric_plateau=spec.eccentric_plateau)
+        eccentric_plateau=spec.eccentric_plateau,
+        servo_kp=_servo_gain(spec, pid_joints, "kp", torque_scale),
+        servo_ki=_servo_gain(spec, pid_joints, "ki", torque_scale),
+        servo_kd=_servo_gain(spec, pid_joints, "kd", damping_scale))

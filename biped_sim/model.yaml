@@ -200,6 +200,17 @@ hill:
   activation_time: 0.015     # s [Th03]
   deactivation_time: 0.050   # s [Th03]
   eccentric_plateau: 1.5     # [GH10]
+  # Servo gains that differ from the PID's (joints above).  The activation lag (15 ms up,
+  # 50 ms down) turns the PID's small ankle damping into negative damping of whole-body
+  # sway: with ankle kd 4 quiet standing oscillates at 0.5 Hz, growing, and falls after
+  # 11 s at 240 Hz (kd 6-8 at 480 Hz sway 2.5-3.3 deg).  kd 12 is about I/dt of the
+  # unloaded foot about the ankle at 960 Hz (0.013 kg m^2 x 960 Hz = 12.5: deadbeat
+  # explicit damping): at 960 Hz it stands 20 s with a sway of 0.29 deg (kd 4: 0.61) and
+  # an open-loop motion agrees with 1920 Hz to 0.8 cm (kd 4: 2.6).  It needs physics_hz
+  # >= 960 (at 480 Hz, 2 I/dt = 12.5: the edge of stability).  docs/physics.md,
+  # "Servo gains" and "Convergence study".
+  servo:
+    ankle: {kd: 12}
   joints:
     neck:
       flexion: {peak: 20, max_speed: 18.0, half_speed_torque: 0.25}    # [T] low end; assumed

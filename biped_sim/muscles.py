@@ -160,6 +160,7 @@ def make_muscles(kind: str, model, dt: float) -> Muscles:
         if model.hill is None:
             raise ConfigError(model.source, "hill", "a hill section (muscle_model 'hill')",
                               "nothing (the key is missing)")
-        return HillMuscles(model.kp, model.ki, model.kd, model.strength, dt,
-                           model.integral_limit, model.hill)
+        hill = model.hill
+        return HillMuscles(hill.servo_kp, hill.servo_ki, hill.servo_kd, model.strength, dt,
+                           model.integral_limit, hill)
     raise ConfigError("<arguments>", "muscle_model", f"one of {list(MUSCLE_MODELS)}", kind)

@@ -138,6 +138,12 @@ def skeleton_urdf(model: SkeletonModel) -> str:
     return "\n".join(parts)
 
 
+def _add_normal_forces(load: dict[int, float], points) -> None:
+    """Add each contact point's normal force (PyBullet's field 9, N) to its link's total."""
+    for pt in points:
+        load[pt[3]] = load.get(pt[3], 0.0) + pt[9]
+
+
 # ------------------------------------------------------------------ the world
 
 class Skeleton:
@@ -152,6 +158,7 @@ class Skeleton:
         self.dt = 1.0 / self.sim.physics_hz
         self.substeps = self.sim.substeps
         self._touched_earlier: set[int] = set()   # contacts of the last step's earlier substeps
+        self._load_earlier: dict[int, float] = {}  # their summed normal forces (foot_sensing load)
         self.client = p.connect(p.DIRECT)
         cid = self.client
         # Must come first: bit-identical saveState/restoreState replays.
@@ -296,13 +303,13 @@ class Skeleton:
         p.performCollisionDetection(physicsClientId=cid)
         p.restoreState(self._state, physicsClientId=cid)
         p.performCollisionDetection(physicsClientId=cid)
-        self._touched_earlier = set()
+        self._touched_earlier, self._load_earlier = set(), {}
         self._read_all()
 
     def refresh(self) -> None:
         """Re-read the joint states after changing them from outside (resetJointState)."""
         p.performCollisionDetection(physicsClientId=self.client)
-        self._touched_earlier = set()
+        self._touched_earlier, self._load_earlier = set(), {}
         self._read_all()
 
     def _read_all(self) -> None:
@@ -321,7 +328,9 @@ class Skeleton:
         cid, robot, ids = self.client, self.robot, self.joint_ids
         q, qd = self.q, self.qd
         every_substep = self.sim.contact_sensing == "control_step"
+        sense_load = every_substep and self.sim.foot_sensing == "load"
         touched: set[int] = set()
+        load: dict[int, float] = {}
         for k in range(self.substeps):
             if k:
                 # Tuples go straight into the numpy PID (no array building here).
@@ -334,8 +343,11 @@ class Skeleton:
             if observer is not None:
                 observer(self, torque)
             if every_substep and k + 1 < self.substeps:
-                touched |= self._touching_now()
-        self._touched_earlier = touched
+                points = self.ground_contact_points()
+                touched |= {pt[3] for pt in points}
+                if sense_load:
+                    _add_normal_forces(load, points)
+        self._touched_earlier, self._load_earlier = touched, load
         self._read_all()
 
     def ground_contact_points(self) -> list[tuple]:
@@ -351,6 +363,19 @@ class Skeleton:
     def ground_contact_links(self) -> set[int]:
         """Links touching the ground now, or during the last control step (contact_sensing)."""
         return self._touching_now() | self._touched_earlier
+
+    def ground_loads(self) -> dict[int, float]:
+        """Normal ground force (N) on each touching link: now, or the control step's mean.
+
+        With ``contact_sensing: control_step`` the forces of all the last control
+        step's substeps are averaged, a force sensor that integrates over the control
+        period (a rigid contact's force comes in impulses that one substep can miss).
+        """
+        load = dict(self._load_earlier)
+        _add_normal_forces(load, self.ground_contact_points())
+        if self.sim.contact_sensing == "control_step":
+            return {link: force / self.substeps for link, force in load.items()}
+        return load
 
     def _touching_now(self) -> set[int]:
         points = p.getContactPoints(self.robot, self.plane, physicsClientId=self.client)

@@ -14,9 +14,11 @@ from biped_sim.config import (BothFeetOffRule, EpisodeConfig, FeetBehindRule, In
                               SimConfig)
 from biped_sim.episode import TERMINATION_REASONS, EpisodeRunner
 from biped_sim.render import SineController, StandController
+from evolution_manager.run_config import load_run_config
 from msg_config.interface import JOINT_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
+PHYSICS_V1 = load_run_config("physics_v1").sim
 
 
 def pose(**degrees) -> np.ndarray:
@@ -162,8 +164,10 @@ def test_both_feet_off_waits_for_its_grace_steps():
 
 
 def test_feet_behind_waits_for_its_warmup():
+    # Under physics_v1 the 250 N m hips of the PID throw the feet back before step 100;
+    # the hill model's hip flexors (145 N m) fold the trunk over the feet instead.
     episode = EpisodeConfig(max_steps=600, feet_behind=FeetBehindRule(warmup_steps=100))
-    with EpisodeRunner(episode=episode.only_rules("feet_behind")) as r:
+    with EpisodeRunner(sim=PHYSICS_V1, episode=episode.only_rules("feet_behind")) as r:
         result = r.run(hold(pose(hip=60)))
     assert result.reason == "feet_behind" and result.steps == 101
 

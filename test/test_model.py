@@ -48,7 +48,7 @@ def _write_model(tmp_path: Path, edit) -> Path:
     (lambda d: d["segments"]["shank"].__setitem__("mass", -0.1), "segments.shank.mass", "> 0"),
     (lambda d: d["joints"]["hip"].__setitem__("lower", 130), "joints.hip.lower", "upper limit"),
     (lambda d: d.pop("joints"), "joints", "value"),
-    (lambda d: d["segments"].__setitem__("tail", d["segments"]["head"]), "segments.tail",
+    (lambda d: d["segments"].__setitem__("tail", dict(d["segments"]["head"])), "segments.tail",
      "known keys"),
 ])
 def test_bad_model_yaml_names_file_and_key(tmp_path, edit, key, expected):

@@ -12,6 +12,7 @@ from biped_sim.episode import EpisodeRunner
 from biped_sim.model import DEFAULT_MODEL_FILE, load_model
 from biped_sim.muscles import HillMuscles, Muscles, make_muscles
 from biped_sim.render import RandomController, StandController
+from evolution_manager.run_config import load_run_config
 from msg_config.config import ConfigError, from_mapping
 from msg_config.interface import JOINT_NAMES
 
@@ -30,8 +31,9 @@ def hill_muscles(model) -> HillMuscles:
     return muscles
 
 
-def test_pid_v1_is_the_default_and_the_unchanged_pid(model):
-    assert SimConfig().muscle_model == "pid_v1"
+def test_pid_v1_is_the_unchanged_pid_and_physics_v1s_muscles(model):
+    assert SimConfig().muscle_model == "hill"
+    assert load_run_config("physics_v1").sim.muscle_model == "pid_v1"
     muscles = make_muscles("pid_v1", model, DT)
     assert type(muscles) is Muscles
     rng = np.random.default_rng(0)
@@ -44,20 +46,6 @@ def test_pid_v1_is_the_default_and_the_unchanged_pid(model):
         expected = np.minimum(np.maximum(model.kp * error + integral - model.kd * qd,
                                          -model.strength), model.strength)
         assert np.array_equal(muscles.compute(target, tuple(q), tuple(qd)), expected)
-
-
-def test_pid_v1_episode_is_the_one_without_the_option():
-    def trajectory(sim):
-        with EpisodeRunner(sim=sim, episode=EpisodeConfig(max_steps=120).only_rules()) as r:
-            controller = RandomController(r, seed=1, hold=10)
-            obs = r.reset()
-            controller.reset()
-            rows = []
-            while not r.done:
-                obs = r.step(controller(obs))
-                rows.append(np.concatenate([obs.body_positions.ravel(), obs.joint_torques]))
-            return np.array(rows)
-    assert np.array_equal(trajectory(SimConfig()), trajectory(SimConfig(muscle_model="pid_v1")))
 
 
 def test_hill_torque_never_exceeds_the_per_direction_peak(model):

@@ -21,12 +21,12 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from biped_sim.bullet import pybullet as p  # noqa: E402
-from biped_sim.config import EngineConfig, SimConfig  # noqa: E402
+from biped_sim.config import BULLET_DAMPING, EngineConfig, SimConfig  # noqa: E402
 from biped_sim.render import StandController  # noqa: E402
 from biped_sim.skeleton import Skeleton  # noqa: E402
 from evolution_manager.biped_task import replay_episode  # noqa: E402
-from evolution_manager.run_config import (CONFIG_DIR, load_run_config, override,  # noqa: E402
-                                          resolve_extends)
+from evolution_manager.run_config import (CONFIG_DIR, RunConfig, load_run_config,  # noqa: E402
+                                          override, resolve_extends)
 from evolution_manager.validate import (format_report, genome_settings,  # noqa: E402
                                         high_frequency_share, lead_changes, main,
                                         validate_controller, validate_genome, with_physics)
@@ -46,12 +46,28 @@ def champion(experiment: str, seed: int):
 
 # ------------------------------------------------------------------ part A: stated physics
 
-def test_physics_v1_states_every_engine_setting_at_todays_defaults():
+def test_physics_v1_states_every_engine_setting_at_bullets_defaults():
     data = resolve_extends(CONFIG_DIR / "physics_v1.yaml")
     assert set(data["sim"]["engine"]) == {f.name for f in dataclasses.fields(EngineConfig)}
-    # Today's physics: SimConfig's defaults with the PID muscles every champion had.
+    # The first physics: 240 Hz, the PID muscles every champion had, touch-sensing feet,
+    # Bullet's velocity clamp and link damping (what the engine did before they were set).
     sim = load_run_config("physics_v1").sim
-    assert sim == dataclasses.replace(SimConfig(), muscle_model="pid_v1")
+    v1_engine = dataclasses.replace(EngineConfig(), max_joint_velocity=100.0,
+                                    linear_damping=BULLET_DAMPING, angular_damping=BULLET_DAMPING)
+    assert sim == dataclasses.replace(SimConfig(), physics_hz=240, muscle_model="pid_v1",
+                                      foot_sensing="contact", engine=v1_engine)
+
+
+def test_every_committed_result_states_its_physics():
+    # The defaults moved to v2: a result that left a physics setting to the defaults
+    # would replay under other physics.
+    v1 = resolve_extends(CONFIG_DIR / "physics_v1.yaml")["sim"]
+    stored = [load_run_config(path).sim for path in sorted(RESULTS.glob("*/config.yaml"))]
+    stored += [genome_settings(load_genome(path)).sim
+               for path in [WALKER, *sorted(RESULTS.glob("*/seed*/champion.json"))]]
+    for sim in stored:
+        assert (sim.physics_hz, sim.muscle_model, sim.foot_sensing) == (240, "pid_v1", "contact")
+        assert dataclasses.asdict(sim.engine) == v1["engine"]
 
 
 def test_engine_settings_reach_bullet():
@@ -102,16 +118,18 @@ def test_lead_changes_count_the_feet_passing_each_other():
 
 # ------------------------------------------------------------------ the standing pose
 
-def test_standing_pose_for_20_s_is_physically_valid():
-    config = override(load_run_config("physics_v1"), **{"episode.max_steps": 1200})
+@pytest.mark.parametrize("physics, sink_mm", [("physics_v1", 1.0), ("default", 0.2)])
+def test_standing_pose_for_20_s_is_physically_valid(physics, sink_mm):
+    config = load_run_config("physics_v1") if physics == "physics_v1" else RunConfig()
+    config = override(config, **{"episode.max_steps": 1200})
     report = validate_controller(config, StandController)
     m = report["measures"]
     assert all(run["steps"] == 1200 for run in report["runs"].values()), report["runs"]
     assert m["mean_vertical_force_bw"] == pytest.approx(1.0, abs=0.02)
     assert abs(m["unexplained_support_bw"]) < 0.002
     assert m["clamp_substeps"] == 0 and m["saturation_substeps"] == 0
-    # Today's rigid contact with ERP 0.08 lets the soles sink 0.8 mm (measured).
-    assert m["penetration_p99_mm"] < 1.0
+    # Rigid contacts with ERP 0.08 let the soles sink 0.8 mm at 240 Hz, 0.06 at 960 (measured).
+    assert m["penetration_p99_mm"] < sink_mm
     # Both feet loaded throughout but for the first substep after the reset (measured).
     assert m["lead_changes"] == 0 and min(m["duty_factor"]) >= 1.0 - 1.5 / m["substeps"]
     assert report["valid"] and format_report(report)[-1] == "physically valid: yes"

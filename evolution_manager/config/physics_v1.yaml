@@ -1,11 +1,13 @@
-# Physics v1: the simulator as every committed champion was evolved in, each Bullet
-# setting that shapes the motion stated instead of left to the engine's defaults
-# (pybullet 3.2.7).  These are also SimConfig's defaults, so this file changes
-# nothing by itself: it names what "today's physics" is, so that a preset can say
-# `extends: physics_v1` and a report can say which physics it was measured under.
-# What each setting does and why it has this value: docs/physics.md, "Engine settings".
-# Sensors (sim.contact_sensing) and the body (model, stature, mass) are not physics
-# settings and are left to the run config.
+# Physics v1: the simulator as every committed champion up to December 2026 was evolved
+# in, each Bullet setting that shapes the motion stated instead of left to the engine's
+# defaults (pybullet 3.2.7): 240 Hz, the paper's PID torque, Bullet's velocity clamp and
+# link damping, touch-sensing feet.  A preset says `extends: physics_v1`, `validate
+# --physics physics_v1` measures a genome under it, and every committed result's
+# config states these values explicitly, so they replay bit for bit whatever
+# SimConfig's defaults are (the default physics is v2: docs/physics.md, "Convergence
+# study").  What each setting does: docs/physics.md, "Engine settings".
+# sim.contact_sensing (when a touch is read) and the body (model, stature, mass) are
+# left to the run config: v1 runs used both contact_sensing values.
 sim:
   physics_hz: 240               # 4.17 ms substeps
   control_hz: 60                # 4 substeps per control step
@@ -13,6 +15,8 @@ sim:
   ground_friction: 0.8          # times engine.link_friction = the contact's friction
   self_collision: true
   muscle_model: pid_v1          # the PID torque with a symmetric strength clamp
+  foot_sensing: contact         # a foot flag is +1 for any contact point, loaded or not
+  foot_load_threshold: 0.05     # (unused with foot_sensing contact)
   muscle_strength_scale: 1.0
   engine:
     max_joint_velocity: 100.0   # btMultiBody::m_maxCoordinateVelocity, rad/s (m/s root slides)

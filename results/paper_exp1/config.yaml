@@ -10,6 +10,33 @@ sim:
   body_mass: null
   muscle_strength_scale: 1.0
   contact_sensing: control_step
+  muscle_model: pid_v1
+  foot_sensing: contact
+  foot_load_threshold: 0.05
+  engine:
+    max_joint_velocity: 100.0
+    linear_damping: 0.03999999910593033
+    angular_damping: 0.03999999910593033
+    joint_damping: 0.0
+    link_friction: 1.0
+    rolling_friction: 0.0
+    spinning_friction: 0.0
+    restitution: 0.0
+    contact_stiffness: null
+    contact_damping: null
+    contact_erp: 0.08
+    friction_erp: 0.2
+    joint_erp: 0.2
+    global_cfm: 0.0
+    split_impulse: true
+    split_impulse_penetration_threshold: -0.04
+    contact_breaking_threshold: 0.02
+    contact_slop: 1.0e-05
+    restitution_velocity_threshold: 0.2
+    warm_starting_factor: 0.1
+    solver_residual_threshold: 1.0e-07
+    cone_friction: true
+    non_contact_inner_iterations: 1
 episode:
   max_steps: 10000
   fitness_eps: 1.0e-06
