@@ -17,6 +17,8 @@
 5. Per muscle model (``--muscle-models pid_v1,hill``, side by side in one run): the
    episode rate and the cost of one ``Muscles.compute`` call (one physics substep,
    11 joints) on recorded standing states, in microseconds.
+6. The default physics (v2) against physics_v1, interleaved: episode rate and the
+   time of a 10,000-step standing episode.
 
 ``--sweep 5,10,20,50`` also runs, per solver iteration count, the standing test
 (20 s, standing targets: worst torso pitch, COM sag, foot slip) and a drop test
@@ -173,6 +175,33 @@ def compare_muscle_models(sim: SimConfig, models: list[str], steps: int, repeats
         runner.close()
 
 
+def physics_v1() -> SimConfig:
+    """The first physics model, from its settings file."""
+    from evolution_manager.run_config import preset_path, resolve_extends
+    from msg_config.config import from_mapping
+    return from_mapping(SimConfig, resolve_extends(preset_path("physics_v1"))["sim"],
+                        source="physics_v1")
+
+
+def compare_physics(steps: int, repeats: int) -> None:
+    """Episode rate and the cost of a 10,000-step episode, default vs physics_v1, interleaved."""
+    runners = {"default (v2)": EpisodeRunner(episode=EpisodeConfig(max_steps=10 ** 9)
+                                             .only_rules()),
+               "physics_v1": EpisodeRunner(sim=physics_v1(),
+                                           episode=EpisodeConfig(max_steps=10 ** 9)
+                                           .only_rules())}
+    rates = {name: 0.0 for name in runners}
+    for _ in range(repeats):
+        for name, runner in runners.items():
+            rates[name] = max(rates[name], episode_rate(runner, steps))
+    print("physics        episode control steps/s   10,000-step standing episode   vs v1")
+    for name, rate in rates.items():
+        print(f"{name:14s} {rate:16.1f} {10000 / rate:24.1f} s {rate / rates['physics_v1']:12.3f}"
+              " x rate")
+    for runner in runners.values():
+        runner.close()
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="control steps per measurement")
@@ -205,6 +234,7 @@ def main(argv=None) -> int:
     runner.close()
     if args.muscle_models:
         compare_muscle_models(sim, args.muscle_models.split(","), args.steps, args.repeats)
+    compare_physics(args.steps, args.repeats)
     return 0
 
 
