@@ -21,12 +21,15 @@ import time
 from pathlib import Path
 
 from neat_brain.checkpoint import Checkpointer, CheckpointError, load_checkpoint
+from neat_brain.genome import GenomeFormatError
 from neat_brain.population import Population
 from neat_brain.reporters import Reporter
-from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, load_run_config, override,
+from neat_brain.statistics import StatsError
+from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, config_digest,
+                                          load_run_config, override, result_settings,
                                           save_run_config)
 from evolution_manager.biped_task import InProcessEvaluator
-from evolution_manager.run_dir import RunDirectory
+from evolution_manager.run_dir import RunDirectory, checkpoint_files
 from evolution_manager.workers import WorkerPair, stop_all
 from msg_config.config import ConfigError
 
@@ -69,14 +72,47 @@ def cli_overrides(args: argparse.Namespace) -> dict:
     return {k: v for k, v in pairs.items() if v is not None}
 
 
+class UsageError(ValueError):
+    """Options that cannot go together, or that a resumed run would ignore."""
+
+
+# Settings a resumed run keeps from its config.yaml besides the result settings: giving
+# another value with --resume would be ignored, so it is refused instead.
+KEPT_ON_RESUME = ("run.output_dir", "run.name", "run.init_from")
+
+
 def resolve_config(args, ros_values: dict | None = None) -> RunConfig:
     if args.resume:
-        config = load_run_config(Path(args.resume) / "config.yaml")
+        if args.config:
+            raise UsageError("--config cannot be used with --resume: a resumed run keeps "
+                             "the config.yaml of its run directory")
+        stored = load_run_config(Path(args.resume) / "config.yaml")
+        config = stored
     else:
         config = load_run_config(args.config or DEFAULT_PRESET)
     if ros_values:
         config = override(config, **ros_values)
-    return override(config, **cli_overrides(args))
+    config = override(config, **cli_overrides(args))
+    if args.resume:
+        refuse_changes_on_resume(stored, config)
+    return config
+
+
+def refuse_changes_on_resume(stored: RunConfig, config: RunConfig) -> None:
+    """Raise UsageError naming the settings an option would change that a resume keeps.
+
+    The result settings (seed, sim, episode, inputs, brain, fitness, neat) are the
+    checkpoint's: changed, the run would no longer be the one it continues.
+    """
+    before, after = result_settings(stored), result_settings(config)
+    changed = [f"{k} ({before[k]!r} -> {after[k]!r})" for k in before if before[k] != after[k]]
+    old, new = stored.to_dict()["run"], config.to_dict()["run"]
+    changed += [f"{k} ({old[k.split('.')[1]]!r} -> {new[k.split('.')[1]]!r})"
+                for k in KEPT_ON_RESUME if old[k.split(".")[1]] != new[k.split(".")[1]]]
+    if changed:
+        raise UsageError("--resume continues the run with its own settings; refused: "
+                         + ", ".join(changed) + " (start a new run, or one from this run's "
+                         "population with --init-from)")
 
 
 # ------------------------------------------------------------------- progress
@@ -209,8 +245,10 @@ def initial_population(config: RunConfig, say=print):
     if not config.run.init_from:
         return Population(config.neat, num_inputs, 11, config.seed)
     source = Path(config.run.init_from)
-    checkpoint = RunDirectory.open(source).latest_checkpoint() if source.is_dir() else source
-    previous = load_checkpoint(checkpoint)
+    if source.is_dir():
+        previous, checkpoint = RunDirectory.open(source).load_latest_checkpoint(warn=say)
+    else:
+        checkpoint, previous = source, load_checkpoint(source)
     if previous.num_inputs != num_inputs or previous.num_outputs != 11:
         raise ConfigError(checkpoint, "run.init_from",
                           f"a population with {num_inputs} inputs and 11 outputs "
@@ -221,20 +259,68 @@ def initial_population(config: RunConfig, say=print):
     return Population.start_stage(previous, config.neat, config.seed)
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during a run; ``checkpoint`` is the newest one on disk, if any."""
+
+    def __init__(self, run_path: Path | None, checkpoint: Path | None):
+        super().__init__()
+        self.run_path = run_path
+        self.checkpoint = checkpoint
+
+
 def evolve(config: RunConfig, args, say=print) -> RunDirectory:
+    run = None
+    try:
+        run, population = open_run(config, args, say)
+        run_generations(run, population, config, args, say)
+    except KeyboardInterrupt:
+        path = run.path if run is not None else (Path(args.resume) if args.resume else None)
+        found = [] if path is None else checkpoint_files(path / "checkpoints")
+        raise Interrupted(path, found[-1] if found else None) from None
+    run.finish(population, config, say)
+    return run
+
+
+def open_run(config: RunConfig, args, say) -> tuple[RunDirectory, Population]:
+    """Open the run directory and its population: resumed, or new with its gen-0 checkpoint.
+
+    A new run's generation-0 checkpoint is written before anything is evaluated, so a
+    run stopped in its first generation resumes like any other.
+    """
+    digest = config_digest(config)
     if args.resume:
         run = RunDirectory.open(args.resume)
-        population = load_checkpoint(run.latest_checkpoint())
+        run.remove_temporaries()
+        population, path = run.load_latest_checkpoint(digest, warn=say)
+        check_resumable(population, config, path)
         save_run_config(config, run.path / "config.yaml")
         say(f"[evolve] resuming {run.path} at generation {population.generation + 1}")
-    else:
-        population = initial_population(config, say)
-        run = RunDirectory.create(config, args.config or DEFAULT_PRESET)
-        say(f"[evolve] run directory {run.path}")
+        return run, population
+    population = initial_population(config, say)
+    run = RunDirectory.create(config, args.config or DEFAULT_PRESET)
+    say(f"[evolve] run directory {run.path}")
+    Checkpointer(run.checkpoints, config_hash=digest).save(population)
+    return run, population
+
+
+def check_resumable(population, config: RunConfig, path: Path) -> None:
+    """Refuse a checkpoint whose network shape or generation the config cannot continue."""
+    num_inputs = len(config.inputs.names())
+    if population.num_inputs != num_inputs or population.num_outputs != 11:
+        raise ConfigError(path, "inputs",
+                          f"a population with {num_inputs} inputs and 11 outputs, as config.yaml "
+                          f"gives (inputs: {', '.join(config.inputs.names())})",
+                          f"{population.num_inputs} inputs, {population.num_outputs} outputs")
+    if population.generation > config.run.generations:
+        raise ConfigError(path, "run.generations",
+                          f"at least the checkpoint's generation ({population.generation}; "
+                          f"give --generations)", config.run.generations)
+
+
+def run_generations(run: RunDirectory, population, config: RunConfig, args, say) -> None:
     checkpoints = Checkpointer(run.checkpoints, config.run.checkpoint_every,
-                               last_generation=config.run.generations)
-    if config.run.init_from and not args.resume:
-        checkpoints.save(population)   # the stage's start: resumable, self-contained
+                               last_generation=config.run.generations,
+                               config_hash=config_digest(config))
     say(f"[evolve] population {config.neat.population_size}, "
         f"{config.run.generations} generations, "
         f"episodes of up to {config.episode.max_steps} steps, seed {config.seed}")
@@ -252,8 +338,6 @@ def evolve(config: RunConfig, args, say=print) -> RunDirectory:
         raise
     finally:
         backend.close(abort=aborted)
-    run.finish(population, config, say)
-    return run
 
 
 def _sigterm_as_interrupt(_signum, _frame):
@@ -288,17 +372,44 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = resolve_config(args, ros_parameter_values(["evolve", *argv]))
         evolve(config, args, say=functools.partial(print, flush=True))  # `evolve | tee log`
-    except ConfigError as exc:
-        print(f"evolve: configuration error: {exc}", file=sys.stderr)
-        return 2
-    except (CheckpointError, FileNotFoundError, FileExistsError) as exc:
-        print(f"evolve: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("\n[evolve] interrupted: workers stopped; the last complete generation's checkpoint "
-              "is on disk (continue with --resume RUN_DIR)", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"\n{interrupted_message(exc)}", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - ordinary failures: one line, never a traceback
+        message, code = error_message(exc)
+        if message is None:
+            raise
+        print(message, file=sys.stderr)
+        return code
     return 0
+
+
+def interrupted_message(exc: KeyboardInterrupt) -> str:
+    """Say what Ctrl-C left: the checkpoint to resume from, or that there is none."""
+    if not isinstance(exc, Interrupted):     # while reading the configuration
+        return "[evolve] interrupted before the run started: nothing was written"
+    checkpoint = exc.checkpoint
+    if checkpoint is None:
+        return ("[evolve] interrupted before the run's first checkpoint was written: "
+                "nothing to resume")
+    run_path = exc.run_path
+    return (f"[evolve] interrupted: workers stopped; {checkpoint.relative_to(run_path)} is on "
+            f"disk (continue with --resume {run_path})")
+
+
+def error_message(exc: Exception) -> tuple[str | None, int]:
+    """One line for an ordinary failure and the exit status; (None, 1) for a real bug."""
+    if isinstance(exc, ConfigError):
+        return f"evolve: configuration error: {exc}", 2
+    if isinstance(exc, (CheckpointError, FileNotFoundError, FileExistsError, UsageError,
+                        StatsError, GenomeFormatError)):
+        return f"evolve: {exc}", 2
+    if isinstance(exc, OSError):      # disk full, read-only or unwritable directory
+        where = f" {exc.filename}" if exc.filename else ""
+        return f"evolve: cannot write or read{where}: {exc.strerror or exc}", 1
+    if isinstance(exc, RuntimeError):  # a worker pair or pool process that failed for good
+        return f"evolve: evaluation failed: {exc}", 1
+    return None, 1
 
 
 if __name__ == "__main__":

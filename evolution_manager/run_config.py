@@ -19,7 +19,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
+import json
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -28,15 +31,26 @@ import yaml
 
 from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
 from biped_sim.model import load_model
+from neat_brain.checkpoint import MAX_POPULATION
 from neat_brain.config import NeatConfig
 from msg_config.config import (ConfigError, flatten, from_mapping, load_yaml_file, setting,
                                to_mapping, unflatten)
+from msg_config.files import write_text_atomic
 from neat_brain.controller import OutputMap
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 DEFAULT_PRESET = "quick"
 OUTPUT_MAP_MODES = ("widened", "limits")
 DEFAULT_MARGIN = 0.05  # the paper presets use 0.02 (see the README)
+MAX_WORKERS = 256
+# The sections that decide a run's results: a checkpoint stores their digest
+# (config_digest) and a resume with other values is refused.  ``run`` and ``graph``
+# (generations, workers, outputs, timeouts) may change between a run and its resume.
+RESULT_SECTIONS = ("seed", "sim", "episode", "inputs", "brain", "fitness", "neat")
+# A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
+# joined by single slashes.
+_NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
+_RUN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
 
 
 @dataclass(frozen=True)
@@ -59,7 +73,7 @@ class RunSettings:
     generations: int = setting(450, minimum=1, doc="generations to evolve")
     backend: str = setting("graph", choices=("graph", "inprocess"),
                            doc="evaluate through the ROS node graph or in-process (process pool)")
-    workers: int = setting(0, minimum=0,
+    workers: int = setting(0, minimum=0, maximum=MAX_WORKERS,
                            doc="parallel evaluators (sim+brain pairs); 0 = core count")
     checkpoint_every: int = setting(1, minimum=1, doc="write a checkpoint every N generations")
     output_dir: str = setting("runs", doc="parent folder of run directories")
@@ -72,6 +86,14 @@ class RunSettings:
     init_from: str = setting(
         "", doc="start generation 0 from this run directory's latest checkpoint (or this "
                 "checkpoint file) instead of random genomes: a curriculum stage; empty = no")
+
+    def validate(self, source: str, prefix: str) -> None:
+        # The name is one folder under output_dir, never a path or a special name.
+        if self.name and (not _RUN_NAME.fullmatch(self.name) or len(self.name) > 128):
+            raise ConfigError(source, _key(prefix, "name"),
+                              "a folder name of letters, digits, '_', '.', '+' and '-' "
+                              "(not starting with '.', '+' or '-'; at most 128 characters)",
+                              self.name)
 
 
 @dataclass(frozen=True)
@@ -90,6 +112,14 @@ class GraphSettings:
                               "(0 = automatic: 5 s + 5 ms per step)")
     max_attempts: int = setting(5, minimum=1,
                                 doc="evaluation attempts per genome before giving up")
+
+    def validate(self, source: str, prefix: str) -> None:
+        namespace = f"/{self.namespace_prefix}0"
+        if not _NAMESPACE.fullmatch(namespace) or len(namespace) > 200:
+            raise ConfigError(source, _key(prefix, "namespace_prefix"),
+                              "a prefix such as 'w' or 'farm/w' that makes /<prefix>K a valid "
+                              "ROS namespace (tokens of [A-Za-z_][A-Za-z0-9_]* joined by '/')",
+                              self.namespace_prefix)
 
 
 @dataclass(frozen=True)
@@ -128,11 +158,31 @@ class RunConfig:
     run: RunSettings = field(default_factory=RunSettings)
     graph: GraphSettings = field(default_factory=GraphSettings)
 
+    def validate(self, source: str, prefix: str) -> None:
+        if self.neat.population_size > MAX_POPULATION:
+            raise ConfigError(source, _key(prefix, "neat.population_size"),
+                              f"a value <= {MAX_POPULATION}", self.neat.population_size)
+
     def to_dict(self) -> dict:
         return to_mapping(self)
 
     def replace(self, **sections) -> "RunConfig":
         return dataclasses.replace(self, **sections)
+
+
+def _key(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def result_settings(config: RunConfig) -> dict:
+    """Return the settings that decide a run's results (``RESULT_SECTIONS``), dotted keys."""
+    return flatten({name: to_mapping(getattr(config, name)) for name in RESULT_SECTIONS})
+
+
+def config_digest(config: RunConfig) -> str:
+    """SHA-256 of the result settings: what a checkpoint stores to name its configuration."""
+    text = json.dumps(result_settings(config), sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def output_map_for(config: RunConfig) -> OutputMap:
@@ -224,7 +274,8 @@ def run_config_from_dict(data: dict, source: str = "<dict>") -> RunConfig:
 
 
 def save_run_config(config: RunConfig, path: str | os.PathLike) -> None:
-    Path(path).write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    """Write the resolved configuration atomically and durably (never half a file)."""
+    write_text_atomic(Path(path), yaml.safe_dump(config.to_dict(), sort_keys=False))
 
 
 def override(config: RunConfig, **changes) -> RunConfig:

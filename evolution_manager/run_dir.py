@@ -6,7 +6,10 @@ Layout (docs/DESIGN.md):
     network.png  walk.png  walk.gif  logs/
 Each generation writes its stats row and champion before its checkpoint, and a
 resume drops stats rows past the checkpoint, so an interruption at any point
-loses at most the generation in progress.
+loses at most the generation in progress.  Every file is written atomically
+(msg_config.files); temporary files a killed writer left are removed when the
+directory is opened, and a resume skips (with a warning) a newest checkpoint
+that is empty or corrupt for the newest valid one.
 """
 
 from __future__ import annotations
@@ -17,13 +20,15 @@ from pathlib import Path
 
 from evolution_manager.biped_task import genome_payload, render_walk
 from evolution_manager.run_config import RunConfig, save_run_config
+from neat_brain.checkpoint import CheckpointError, CheckpointMismatch, load_checkpoint
 from neat_brain.reporters import Reporter
 from neat_brain.statistics import StatisticsWriter
 from msg_config.config import to_mapping
+from msg_config.files import remove_stale_temporaries
 from neat_brain.pictures import draw_network, plot_run
 from neat_brain.genome import genome_from_dict, save_genome
 
-_CHECKPOINT = re.compile(r"gen-(\d+)\.json$")
+_CHECKPOINT = re.compile(r"gen-(\d+)\.json")
 
 
 class RunDirectory:
@@ -34,6 +39,15 @@ class RunDirectory:
         for folder in (self.checkpoints, self.champions):
             folder.mkdir(parents=True, exist_ok=True)
 
+    def remove_temporaries(self) -> None:
+        """Delete the temporary files a writer killed mid-write left.
+
+        Only in a run this process owns: in a run another process is writing,
+        they are its files in progress.
+        """
+        for folder in (self.path, self.checkpoints, self.champions):
+            remove_stale_temporaries(folder)
+
     # ------------------------------------------------------------- creation
 
     @classmethod
@@ -41,12 +55,14 @@ class RunDirectory:
         name = config.run.name or (f"{Path(str(preset)).stem}-seed{config.seed}-"
                                    f"{time.strftime('%Y%m%d-%H%M%S')}")
         path = Path(config.run.output_dir) / name
-        if (path / "checkpoints").exists() and any((path / "checkpoints").iterdir()):
+        if any(checkpoint_files(path / "checkpoints")):   # a leftover .tmp is no run
             raise FileExistsError(f"{path} already holds a run; "
                                   f"use --resume {path} or another --name")
         path.mkdir(parents=True, exist_ok=True)
+        run = cls(path)
+        run.remove_temporaries()
         save_run_config(config, path / "config.yaml")
-        return cls(path)
+        return run
 
     @classmethod
     def open(cls, path: str | Path) -> "RunDirectory":
@@ -56,11 +72,33 @@ class RunDirectory:
         return cls(path)
 
     def latest_checkpoint(self) -> Path:
-        found = sorted((int(m.group(1)), p) for p in self.checkpoints.glob("gen-*.json")
-                       if (m := _CHECKPOINT.search(p.name)))
+        found = checkpoint_files(self.checkpoints)
         if not found:
             raise FileNotFoundError(f"{self.checkpoints} holds no checkpoint to resume from")
-        return found[-1][1]
+        return found[-1]
+
+    def load_latest_checkpoint(self, config_hash: str | None = None, warn=print):
+        """Load the newest checkpoint that loads (population, path); older stand in for broken.
+
+        A newest checkpoint that is empty or corrupt (a power loss before its data
+        reached the disk) is skipped with a warning.  One that belongs to another
+        configuration (CheckpointMismatch) is refused outright: falling back would
+        hide the wrong config.yaml.
+        """
+        found = checkpoint_files(self.checkpoints)
+        if not found:
+            raise FileNotFoundError(f"{self.checkpoints} holds no checkpoint to resume from")
+        problems = []
+        for path in reversed(found):
+            try:
+                return load_checkpoint(path, config_hash), path
+            except CheckpointMismatch:
+                raise
+            except CheckpointError as exc:
+                warn(f"[evolve] warning: skipping {path.name}: {exc}")
+                problems.append(path.name)
+        raise CheckpointError(f"{self.checkpoints}: no valid checkpoint to resume from "
+                              f"({', '.join(problems)} unreadable or corrupt)")
 
     # ----------------------------------------------------------- generations
 
@@ -112,6 +150,15 @@ class RunRecorder(Reporter):
         champion = population.generation_champion
         save_genome(self.run.champions / f"gen-{stats['generation']:04d}.json",
                     self.run.deployable(champion, self.config, stats["generation"]))
+
+
+def checkpoint_files(folder: Path) -> list[Path]:
+    """``gen-NNNN.json`` files in ``folder``, oldest first (none for a missing folder)."""
+    if not folder.is_dir():
+        return []
+    found = sorted((int(m.group(1)), p) for p in folder.glob("gen-*.json")
+                   if (m := _CHECKPOINT.fullmatch(p.name)))
+    return [p for _, p in found]
 
 
 def render_run(run_path: Path, champion, config: RunConfig) -> list[str]:

@@ -18,6 +18,8 @@ from typing import Any, Mapping
 
 import yaml
 
+from msg_config.files import FileTooLarge, read_text_capped
+
 _MISSING = dataclasses.MISSING
 
 
@@ -28,9 +30,9 @@ class ConfigError(ValueError):
         self.source = str(source)
         self.key = key
         self.expected = expected
-        message = f"{self.source}: key '{key}': expected {expected}"
+        message = f"{_shorten(self.source)}: key '{_shorten(key)}': expected {expected}"
         if got is not _MISSING:
-            message += f", got {got!r}"
+            message += f", got {_shorten(repr(got))}"
         super().__init__(message)
 
 
@@ -52,22 +54,163 @@ def setting(default: Any = _MISSING, *, doc: str = "", minimum: float | None = N
     return dataclasses.field(default=default, metadata=metadata)
 
 
+# Limits of a configuration file (docs/DESIGN.md, "Crash safety and hostile files"): the
+# largest preset is a few kB, three levels deep and about 300 values.
+MAX_YAML_BYTES = 1 << 20
+MAX_YAML_DEPTH = 32
+MAX_YAML_VALUES = 100_000   # scalars, lists and mappings, each alias counted as its copy
+MAX_VALUE_CHARS = 80   # values quoted in error messages are cut to this
+
+
 def load_yaml_file(path: str | Path) -> dict:
-    """Read a YAML file that must hold a mapping; errors name the file."""
+    """Read a YAML file that must hold a mapping; errors name the file.
+
+    Every YAML file the project reads comes through here.  Refused, each with a
+    :class:`ConfigError`: a file over ``MAX_YAML_BYTES``, bytes that are not
+    UTF-8, invalid YAML, a duplicate key (with its line), nesting deeper than
+    ``MAX_YAML_DEPTH`` and more than ``MAX_YAML_VALUES`` values, both counted
+    with every alias (``*name``) expanded ("billion laughs" bombs), an empty
+    file and a root that is not a mapping.
+    """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = read_text_capped(path, MAX_YAML_BYTES)
+    except FileTooLarge:
+        raise ConfigError(path, "<file>", f"a YAML file of at most {MAX_YAML_BYTES} bytes",
+                          _Shown(f"{path.stat().st_size} bytes")) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(path, "<file>", "UTF-8 text",
+                          _Shown(f"a byte that is not UTF-8 at offset {exc.start}")) from None
     except OSError as exc:
-        raise ConfigError(path, "<file>", "a readable YAML file", str(exc)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(path, "<file>", "valid YAML", str(exc).splitlines()[0]) from None
+        raise ConfigError(path, "<file>", "a readable YAML file",
+                          _Shown(exc.strerror or str(exc))) from None
+    data = _parse_yaml(text, path)
     if data is None:
-        data = {}
+        raise ConfigError(path, "<file>", "a mapping of keys to values",
+                          _Shown("an empty file (write {} for all defaults)"))
     if not isinstance(data, dict):
         raise ConfigError(path, "<root>", "a mapping of keys to values", type(data).__name__)
     return data
+
+
+def _parse_yaml(text: str, path: Path) -> Any:
+    loader = _StrictLoader(text)
+    loader.source = path
+    try:
+        return loader.get_single_data()
+    except yaml.YAMLError as exc:
+        raise ConfigError(path, "<file>", "valid YAML",
+                          _problem_line(exc)) from None
+    finally:
+        loader.dispose()
+
+
+def _problem_line(exc: yaml.YAMLError) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    return _Shown(f"{problem}{where}")
+
+
+class _Shown(str):
+    """An error detail shown as it is, not quoted by ``repr``."""
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader without duplicate keys, deep nesting or alias bombs."""
+
+    source: Path = Path("<yaml>")
+    _depth = 0
+
+    def compose_node(self, parent, index):
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                line = self.peek_event().start_mark.line + 1
+                raise ConfigError(self.source, "<file>",
+                                  f"at most {MAX_YAML_DEPTH} levels of nesting",
+                                  _Shown(f"deeper at line {line}"))
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def get_single_node(self):
+        node = super().get_single_node()
+        if node is not None:
+            _ExpandedSize(self.source).visit(node, 1)
+        return node
+
+    def construct_mapping(self, node, deep=False):
+        seen: dict = {}
+        for key_node, _value in node.value:
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            try:
+                first = seen.get(key)
+            except TypeError:
+                continue    # an unhashable key: SafeLoader's own error follows
+            if first is not None:
+                raise ConfigError(self.source, _shorten(str(key)),
+                                  f"each key once per mapping (first at line {first})",
+                                  _Shown(f"a duplicate at line {line}"))
+            seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+class _ExpandedSize:
+    """Size and depth of a YAML node graph as if every alias were copied out.
+
+    Aliases share nodes, so a 1 kB "billion laughs" file composes into a small
+    graph that expands to 10^9 values in anything that walks it (validation, an
+    error message).  Each node is measured once (memo), and the walk stops
+    ``MAX_YAML_DEPTH`` levels down, so the check itself stays small.
+    """
+
+    def __init__(self, source: Path):
+        self.source = source
+        self.memo: dict[int, tuple[int, int]] = {}    # id(node) -> (values, height)
+
+    def visit(self, node, depth: int) -> tuple[int, int]:
+        known = self.memo.get(id(node))
+        if known is None:
+            if depth > MAX_YAML_DEPTH:
+                self._refuse(f"at most {MAX_YAML_DEPTH} levels of nesting once aliases are "
+                             f"expanded", node)
+            self.memo[id(node)] = (0, MAX_YAML_DEPTH + 1)   # a cycle back here: too deep
+            known = self._measure(node, depth)
+            self.memo[id(node)] = known
+        if depth + known[1] - 1 > MAX_YAML_DEPTH:
+            self._refuse(f"at most {MAX_YAML_DEPTH} levels of nesting once aliases are "
+                         f"expanded", node)
+        return known
+
+    def _measure(self, node, depth: int) -> tuple[int, int]:
+        children = []
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [part for pair in node.value for part in pair]
+        values, height = 1, 0
+        for child in children:
+            size, child_height = self.visit(child, depth + 1)
+            values += size
+            height = max(height, child_height)
+            if values > MAX_YAML_VALUES:
+                self._refuse(f"at most {MAX_YAML_VALUES} values once aliases (*name) are "
+                             f"expanded", node)
+        return values, height + 1
+
+    def _refuse(self, expected: str, node) -> None:
+        raise ConfigError(self.source, "<file>", expected,
+                          _Shown(f"more, from line {node.start_mark.line + 1}"))
+
+
+def _shorten(text: str) -> str:
+    """``text`` cut to ``MAX_VALUE_CHARS`` characters, with '...' when it was longer."""
+    return text if len(text) <= MAX_VALUE_CHARS else text[:MAX_VALUE_CHARS] + "..."
 
 
 def from_mapping(cls: type, data: Any, *, source: str | Path = "<config>", prefix: str = ""):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import random
+import re
 from pathlib import Path
 
 import numpy as np
@@ -22,15 +23,24 @@ from neat_brain.population import Population
 from neat_brain.reporters import Reporter
 from neat_brain.reproduction import StallRecord
 from neat_brain.species import Species, SpeciesSet
-from neat_brain.genome import (GenomeFormatError, genome_from_dict, genome_to_dict, parse_json,
-                               write_text_atomic)
+from neat_brain.genome import (MAX_NODES, GenomeFormatError, genome_from_dict, genome_to_dict,
+                               parse_json, read_json_text, write_text_atomic)
 
 CHECKPOINT_FORMAT = "neat-checkpoint"
 CHECKPOINT_VERSION = 1
+# Limits of a checkpoint (docs/DESIGN.md, "Crash safety and hostile files").
+MAX_CHECKPOINT_BYTES = 1 << 30
+MAX_GENERATION = 1_000_000
+MAX_POPULATION = 100_000
+_NAME = re.compile(r"gen-(\d+)\.json$")
 
 
 class CheckpointError(ValueError):
     """A checkpoint file is unreadable, of an unknown version or inconsistent."""
+
+
+class CheckpointMismatch(CheckpointError):
+    """A valid checkpoint that belongs to another configuration than the one given."""
 
 
 def _finite_or_none(value: float):
@@ -71,32 +81,70 @@ def checkpoint_to_dict(population) -> dict:
     }
 
 
-def save_checkpoint(path: str | Path, population) -> Path:
+def save_checkpoint(path: str | Path, population, config_hash: str | None = None) -> Path:
+    """Write the checkpoint atomically and durably (msg_config.files.write_text_atomic).
+
+    ``config_hash`` (the digest of the configuration the run belongs to) is
+    stored, and :func:`load_checkpoint` refuses the file for another one.
+    """
     path = Path(path)
-    write_text_atomic(path, json.dumps(checkpoint_to_dict(population), allow_nan=False))
+    data = checkpoint_to_dict(population)
+    if config_hash is not None:
+        data["config_hash"] = str(config_hash)
+    write_text_atomic(path, json.dumps(data, allow_nan=False))
     return path
 
 
-def load_checkpoint(path: str | Path) -> Population:
+def load_checkpoint(path: str | Path, config_hash: str | None = None) -> Population:
+    """Read, check and rebuild a checkpoint; problems raise CheckpointError.
+
+    With ``config_hash``, a checkpoint that stores another hash raises
+    :class:`CheckpointMismatch` (a checkpoint from before hashes resumes).  A
+    ``gen-NNNN.json`` file must hold generation NNNN.
+    """
     path = Path(path)
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise CheckpointError(f"{path}: cannot read checkpoint ({exc.strerror})") from None
-    try:
-        data = parse_json(text, path)
+        data = parse_json(read_json_text(path, MAX_CHECKPOINT_BYTES), path,
+                          max_chars=MAX_CHECKPOINT_BYTES)
+        _check_name(data, path)
+        _check_hash(data, config_hash, path)
         return checkpoint_from_dict(data, source=str(path))
     except GenomeFormatError as exc:
-        raise CheckpointError(str(exc)) from None
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
-        raise CheckpointError(f"{path}: invalid checkpoint: {exc!r}") from None
+        raise CheckpointError(str(exc).replace("invalid genome: ", "invalid checkpoint: ", 1)
+                              if exc.source == str(path) else str(exc)) from None
+    except (KeyError, TypeError, ValueError, IndexError, OverflowError) as exc:
+        if isinstance(exc, CheckpointError):
+            raise
+        detail = f"{type(exc).__name__}: {exc}"
+        raise CheckpointError(f"{path}: invalid checkpoint: {_short(detail, 300)}") from None
+
+
+def _check_name(data, path: Path) -> None:
+    match = _NAME.search(path.name)
+    if match and isinstance(data, dict) and data.get("generation") != int(match.group(1)):
+        raise CheckpointError(f"{path}: holds generation {_short(repr(data.get('generation')))}"
+                              f", not the {int(match.group(1))} of its name")
+
+
+def _check_hash(data, config_hash: str | None, path: Path) -> None:
+    stored = data.get("config_hash") if isinstance(data, dict) else None
+    if config_hash is not None and stored is not None and stored != config_hash:
+        raise CheckpointMismatch(f"{path}: belongs to another configuration (its hash "
+                                 f"{_short(str(stored))}, the run's config.yaml gives "
+                                 f"{config_hash})")
+
+
+def _short(text: str, limit: int = 80) -> str:
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def checkpoint_from_dict(data: dict, source: str = "<checkpoint>") -> Population:
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{source}: not a {CHECKPOINT_FORMAT} file")
     if data.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(f"{source}: unknown checkpoint version {data.get('version')!r}")
+        raise CheckpointError(f"{source}: unknown checkpoint version "
+                              f"{_short(repr(data.get('version')))}")
+    check_fields(data, source)
     # Checkpoints written before threshold_control existed were made with the step
     # rule: they resume with it, not with today's default.
     config_data = {"threshold_control": "step", **data["config"]}
@@ -146,10 +194,11 @@ class Checkpointer(Reporter):
     """
 
     def __init__(self, directory: str | Path, every: int = 1,
-                 last_generation: int | None = None):
+                 last_generation: int | None = None, config_hash: str | None = None):
         self.directory = Path(directory)
         self.every = max(1, int(every))
         self.last_generation = last_generation
+        self.config_hash = config_hash
 
     def end_generation(self, population, stats: dict) -> None:
         if population.solution is not None:
@@ -159,7 +208,8 @@ class Checkpointer(Reporter):
             self.save(population)
 
     def save(self, population) -> Path:
-        return save_checkpoint(checkpoint_path(self.directory, population.generation), population)
+        return save_checkpoint(checkpoint_path(self.directory, population.generation), population,
+                               self.config_hash)
 
 
 def _species_set_from_dict(data: dict, genomes: list, source: str) -> SpeciesSet:
@@ -173,3 +223,83 @@ def _species_set_from_dict(data: dict, genomes: list, source: str) -> SpeciesSet
         species.members = [genomes[i] for i in item["members"]]
         species_set.species[species.key] = species
     return species_set
+
+
+# ------------------------------------------------------------------ range checks
+
+def check_fields(data: dict, source: str) -> None:
+    """Refuse out-of-range counters before anything is built from them (CheckpointError)."""
+    field = _Fields(data, source)
+    generation = field.integer("generation", 0, MAX_GENERATION)
+    field.integer("seed", 0, 2**64)
+    num_inputs = field.integer("num_inputs", 0, MAX_NODES)
+    num_outputs = field.integer("num_outputs", 1, MAX_NODES)
+    field.integer("total_evaluations", 0, MAX_GENERATION * MAX_POPULATION)
+    field.integer("next_key", 0, 2**63)
+    stall = field.mapping("stall")
+    _Fields(stall, source, "stall.").integer("last_improved", 0, generation)
+    innovation = _Fields(field.mapping("innovation"), source, "innovation.")
+    innovation.integer("next_innovation", 0, 2**63)
+    innovation.integer("next_node_id", num_inputs + 1 + num_outputs, 2**63)
+    genomes = field.sequence("genomes", 1, MAX_POPULATION)
+    for index, genome in enumerate(genomes):
+        shape = (genome.get("num_inputs"), genome.get("num_outputs")) \
+            if isinstance(genome, dict) else None
+        if shape != (num_inputs, num_outputs):
+            field.fail(f"genomes[{index}] has {shape} (inputs, outputs), the checkpoint "
+                       f"({num_inputs}, {num_outputs})")
+    _check_species(_Fields(field.mapping("species_set"), source, "species_set."),
+                   generation, len(genomes))
+
+
+def _check_species(field: "_Fields", generation: int, population: int) -> None:
+    threshold = field.data.get("threshold")
+    if (isinstance(threshold, bool) or not isinstance(threshold, (int, float))
+            or not math.isfinite(threshold) or threshold <= 0):
+        field.fail(f"'species_set.threshold' must be a finite number > 0, got "
+                   f"{_short(repr(threshold))}")
+    next_key = field.integer("next_key", 0, 2**63)
+    seen: set[int] = set()
+    for index, item in enumerate(field.sequence("species", 0, MAX_POPULATION)):
+        one = _Fields(item, field.source, f"species_set.species[{index}].")
+        one.integer("key", 0, max(0, next_key - 1))
+        one.integer("created", 0, generation)
+        one.integer("last_improved", 0, generation)
+        for member in one.sequence("members", 0, population):
+            if isinstance(member, bool) or not isinstance(member, int) or \
+                    not 0 <= member < population or member in seen:
+                one.fail(f"member {_short(repr(member))} is not a genome index of its own "
+                         f"(0..{population - 1}, each in one species)")
+            seen.add(member)
+
+
+class _Fields:
+    def __init__(self, data, source: str, prefix: str = ""):
+        self.source = source
+        self.prefix = prefix
+        if not isinstance(data, dict):
+            self.fail(f"'{prefix.rstrip('.') or 'checkpoint'}' must be a JSON object")
+        self.data = data
+
+    def fail(self, problem: str) -> None:
+        raise CheckpointError(f"{self.source}: invalid checkpoint: {problem}")
+
+    def integer(self, key: str, lowest: int, highest: int) -> int:
+        value = self.data.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or \
+                not lowest <= value <= highest:
+            self.fail(f"'{self.prefix}{key}' must be an integer in {lowest}..{highest}, got "
+                      f"{_short(repr(value))}")
+        return value
+
+    def mapping(self, key: str) -> dict:
+        value = self.data.get(key)
+        if not isinstance(value, dict):
+            self.fail(f"'{self.prefix}{key}' must be a JSON object")
+        return value
+
+    def sequence(self, key: str, shortest: int, longest: int) -> list:
+        value = self.data.get(key)
+        if not isinstance(value, list) or not shortest <= len(value) <= longest:
+            self.fail(f"'{self.prefix}{key}' must be a list of {shortest}..{longest} items")
+        return value

@@ -20,16 +20,26 @@ __all__ = ["NetworkDrawError", "draw_network", "main"]
 
 
 def main(argv: Iterable[str] | None = None) -> int:
-    """Draw the genome file named on the command line; 2 for a genome that cannot be drawn."""
+    """Draw the genome file named on the command line.
+
+    Exit 2 for a genome that cannot be drawn (the genome parser's refusal, with
+    its caps), 1 for a picture that cannot be written; one line on stderr each.
+    """
     args = _parser().parse_args(None if argv is None else list(argv))
     out = args.out or str(Path(args.genome).with_suffix(".png"))
     try:
+        # A path goes through neat_brain.genome.load_genome: the strict parser, size cap
+        # and node/connection caps included.
         path = draw_network(args.genome, out, input_names=_names(args.input_names),
                             output_names=_names(args.output_names), title=args.title,
                             show_disabled=args.show_disabled, dpi=args.dpi)
     except NetworkDrawError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"draw: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"draw: error: cannot write {exc.filename or out}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
     print(path)
     return 0
 

@@ -15,16 +15,24 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable
+
+from msg_config.files import FileTooLarge, read_text_capped, write_text_atomic
 
 GENOME_FORMAT = "neat-genome"
 GENOME_VERSION = 1
 NODE_TYPES = ("input", "bias", "output", "hidden")
 ACTIVATION_FUNCTIONS = ("steepened_sigmoid",)
 DEFAULT_SLOPE = 4.9
+# Caps on what a genome may declare (docs/DESIGN.md, "Crash safety and hostile files").
+# Evolved walkers have tens of nodes; the caps are far above any run and far below what
+# exhausts memory (every id list, and the brain's compiled network, grows with them).
+MAX_NODES = 10_000              # node genes, inputs + bias + outputs included
+MAX_CONNECTIONS = 100_000       # connection genes
+MAX_ID = 2**31 - 1              # node ids and innovation numbers
+MAX_GENOME_BYTES = 16 << 20     # a genome file (a 10,000-connection genome is ~1 MB)
+MAX_JSON_DEPTH = 64             # brackets deep (a genome needs 4, metadata a few more)
 
 
 class GenomeFormatError(ValueError):
@@ -217,13 +225,16 @@ def genome_from_dict(data: Any, source: str = "<genome>") -> Genome:
                             "activation", "nodes", "connections", "output_map", "metadata"),
                      "genome")
     if data.get("format") != GENOME_FORMAT:
-        check.fail(f"'format' must be {GENOME_FORMAT!r}, got {data.get('format')!r}")
+        check.fail(f"'format' must be {GENOME_FORMAT!r}, got {_short(data.get('format'))}")
     version = data.get("version")
     if version != GENOME_VERSION or isinstance(version, bool):
-        check.fail(f"unknown schema version {version!r} (this code reads version "
+        check.fail(f"unknown schema version {_short(version)} (this code reads version "
                    f"{GENOME_VERSION})")
-    num_inputs = check.integer(data, "num_inputs", minimum=0)
-    num_outputs = check.integer(data, "num_outputs", minimum=1)
+    num_inputs = check.integer(data, "num_inputs", minimum=0, maximum=MAX_NODES)
+    num_outputs = check.integer(data, "num_outputs", minimum=1, maximum=MAX_NODES)
+    if num_inputs + 1 + num_outputs > MAX_NODES:
+        check.fail(f"{num_inputs} inputs, a bias and {num_outputs} outputs exceed the cap of "
+                   f"{MAX_NODES} nodes")
     genome = Genome(check.integer(data, "key", minimum=None), num_inputs, num_outputs,
                     with_io_nodes=False)
     genome.fitness = check.number(data, "fitness", optional=True)
@@ -247,52 +258,75 @@ def save_genome(path: str | Path, genome: Genome) -> Path:
 
 
 def load_genome(path: str | Path) -> Genome:
-    """Read and validate a genome file; any problem raises GenomeFormatError."""
+    """Read and validate a genome file; any problem raises GenomeFormatError.
+
+    A file over ``MAX_GENOME_BYTES`` is refused before it is read.
+    """
     path = Path(path)
+    return genome_from_dict(parse_json(read_json_text(path, MAX_GENOME_BYTES), path),
+                            source=str(path))
+
+
+def read_json_text(path: Path, max_bytes: int) -> str:
+    """Read a JSON file of at most ``max_bytes`` as text; problems raise GenomeFormatError."""
     try:
-        text = path.read_text()
+        return read_text_capped(path, max_bytes)
+    except FileTooLarge:
+        raise GenomeFormatError(path, f"the file is larger than the {max_bytes}-byte limit "
+                                      f"({path.stat().st_size} bytes)") from None
+    except UnicodeDecodeError as exc:
+        raise GenomeFormatError(path, f"not UTF-8 text (byte offset {exc.start})") from None
     except OSError as exc:
-        raise GenomeFormatError(path, f"cannot read the file ({exc.strerror})") from None
-    return genome_from_dict(parse_json(text, path), source=str(path))
+        raise GenomeFormatError(path, f"cannot read the file "
+                                      f"({exc.strerror or exc})") from None
 
 
-def parse_json(text: str, source: Any) -> Any:
-    """json.loads that refuses NaN/Infinity and reports truncation clearly."""
+def parse_json(text: str, source: Any, max_depth: int | None = None,
+               max_chars: int | None = None) -> Any:
+    """json.loads that refuses NaN/Infinity, deep nesting and huge texts; reports truncation.
+
+    The defaults are a genome's limits (a genome JSON given as text, such as the
+    brain's ``genome_json`` parameter, is capped like a genome file).
+    """
     def refuse_constant(name: str) -> Any:
         raise GenomeFormatError(source, f"non-finite number {name} in the file")
+    max_depth = MAX_JSON_DEPTH if max_depth is None else max_depth
+    max_chars = MAX_GENOME_BYTES if max_chars is None else max_chars
+    if len(text) > max_chars:
+        raise GenomeFormatError(source, f"{len(text)} characters of JSON, more than the "
+                                        f"{max_chars} allowed")
     try:
-        return json.loads(text, parse_constant=refuse_constant)
+        data = json.loads(text, parse_constant=refuse_constant)
+    except RecursionError:      # the C parser recurses per level: thousands of brackets
+        raise GenomeFormatError(source, f"JSON nested deeper than {max_depth} levels") from None
     except json.JSONDecodeError as exc:
         hint = " (the file looks truncated)" if exc.pos >= len(text.rstrip()) else ""
         raise GenomeFormatError(source, f"not valid JSON{hint}: {exc.msg} at line "
                                         f"{exc.lineno} column {exc.colno}") from None
+    if _nesting_exceeds(data, max_depth):
+        raise GenomeFormatError(source, f"JSON nested deeper than {max_depth} levels")
+    return data
 
 
-def _process_umask() -> int:
-    mask = os.umask(0o022)   # reading the umask means setting it: done once, at import
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _process_umask()
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        # mkstemp makes the file 0600; a genome or checkpoint is an ordinary file (umask).
-        os.fchmod(fd, 0o666 & ~_UMASK)
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+def _nesting_exceeds(data: Any, max_depth: int) -> bool:
+    # Iterative: what the file holds is walked later by recursive code (copies, json.dumps).
+    stack = [(data, 1)] if isinstance(data, (dict, list)) else []
+    while stack:
+        item, depth = stack.pop()
+        if depth > max_depth:
+            return True
+        children = item.values() if isinstance(item, dict) else item
+        stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+    return False
 
 
 # ------------------------------------------------------------------ validation helpers
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to 80 characters: a hostile file must not make a huge message."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:80] + "..."
+
 
 class _Checker:
     def __init__(self, source: str):
@@ -310,20 +344,27 @@ class _Checker:
         if unknown:
             self.fail(f"unknown key(s) {unknown} in {what}")
 
-    def integer(self, data: dict, key: str, minimum: int | None = 0, where: str = "") -> int:
+    def integer(self, data: dict, key: str, minimum: int | None = 0, where: str = "",
+                maximum: int | None = None) -> int:
         value = data.get(key)
         if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(f"{where}'{key}' must be an integer, got {value!r}")
+            self.fail(f"{where}'{key}' must be an integer, got {_short(value)}")
         if minimum is not None and value < minimum:
-            self.fail(f"{where}'{key}' must be >= {minimum}, got {value}")
+            self.fail(f"{where}'{key}' must be >= {minimum}, got {_short(value)}")
+        if maximum is not None and value > maximum:
+            self.fail(f"{where}'{key}' must be <= {maximum}, got {_short(value)}")
         return value
+
+    def at_most(self, items: list, cap: int, what: str) -> None:
+        if len(items) > cap:
+            self.fail(f"{len(items)} {what}, more than the cap of {cap}")
 
     def number(self, data: dict, key: str, optional: bool = False, where: str = "") -> Any:
         value = data.get(key)
         if value is None and optional:
             return None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(f"{where}'{key}' must be a number, got {value!r}")
+            self.fail(f"{where}'{key}' must be a number, got {_short(value)}")
         if not math.isfinite(value):
             self.fail(f"{where}'{key}' must be finite, got {value!r}")
         return float(value)
@@ -334,7 +375,7 @@ def _read_activation(check: _Checker, data: Any) -> dict:
     check.known_keys(data, ("function", "slope"), "'activation'")
     if data.get("function") not in ACTIVATION_FUNCTIONS:
         check.fail(f"activation function must be one of {list(ACTIVATION_FUNCTIONS)}, "
-                   f"got {data.get('function')!r}")
+                   f"got {_short(data.get('function'))}")
     slope = check.number(data, "slope", where="activation ")
     if slope <= 0:
         check.fail(f"activation slope must be > 0, got {slope}")
@@ -354,20 +395,21 @@ def _expected_type(genome: Genome, node_id: int) -> str:
 def _read_nodes(check: _Checker, data: Any, genome: Genome) -> dict[int, NodeGene]:
     if not isinstance(data, list):
         check.fail(f"'nodes' must be a list, got {type(data).__name__}")
+    check.at_most(data, MAX_NODES, "node genes")
     nodes: dict[int, NodeGene] = {}
     for index, item in enumerate(data):
         where = f"nodes[{index}] "
         check.mapping(item, f"nodes[{index}]")
         check.known_keys(item, ("id", "type"), f"nodes[{index}]")
-        node_id = check.integer(item, "id", where=where)
+        node_id = check.integer(item, "id", where=where, maximum=MAX_ID)
         node_type = item.get("type")
         if node_type not in NODE_TYPES:
-            check.fail(f"{where}'type' must be one of {list(NODE_TYPES)}, got {node_type!r}")
+            check.fail(f"{where}'type' must be one of {list(NODE_TYPES)}, got {_short(node_type)}")
         if node_id in nodes:
             check.fail(f"duplicate node id {node_id}")
         expected = _expected_type(genome, node_id)
         if node_type != expected:
-            check.fail(f"node {node_id} has type {node_type!r} but the id convention "
+            check.fail(f"node {node_id} has type {_short(node_type)} but the id convention "
                        f"(inputs 0..I-1, bias I, outputs I+1..I+O, hidden after) says "
                        f"{expected!r}")
         nodes[node_id] = NodeGene(node_id, node_type)
@@ -381,6 +423,7 @@ def _read_nodes(check: _Checker, data: Any, genome: Genome) -> dict[int, NodeGen
 def _read_connections(check: _Checker, data: Any, genome: Genome) -> dict[int, ConnectionGene]:
     if not isinstance(data, list):
         check.fail(f"'connections' must be a list, got {type(data).__name__}")
+    check.at_most(data, MAX_CONNECTIONS, "connection genes")
     connections: dict[int, ConnectionGene] = {}
     links: set[tuple[int, int]] = set()
     for index, item in enumerate(data):
@@ -388,13 +431,13 @@ def _read_connections(check: _Checker, data: Any, genome: Genome) -> dict[int, C
         check.mapping(item, f"connections[{index}]")
         check.known_keys(item, ("innovation", "in", "out", "weight", "enabled"),
                          f"connections[{index}]")
-        innovation = check.integer(item, "innovation", where=where)
+        innovation = check.integer(item, "innovation", where=where, maximum=MAX_ID)
         in_node = check.integer(item, "in", where=where)
         out_node = check.integer(item, "out", where=where)
         weight = check.number(item, "weight", where=where)
         enabled = item.get("enabled")
         if not isinstance(enabled, bool):
-            check.fail(f"{where}'enabled' must be true or false, got {enabled!r}")
+            check.fail(f"{where}'enabled' must be true or false, got {_short(enabled)}")
         for end in (in_node, out_node):
             if end not in genome.nodes:
                 check.fail(f"{where}(innovation {innovation}) references node {end}, "

@@ -8,11 +8,15 @@ tables and a resumed run's writer all see the same rows.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import statistics as pystats
+import warnings
 from pathlib import Path
 from typing import Iterable
+
+from msg_config.files import append_text_durable, write_text_atomic
 
 STATS_KEYS = ("generation", "best_fitness", "mean_fitness", "std_fitness", "median_fitness",
               "num_species", "species_sizes", "species_best", "evaluations",
@@ -31,15 +35,19 @@ def fitness_summary(values: list[float]) -> dict:
 
 
 def stats_paths(path: str | Path) -> tuple[Path, Path]:
-    """(jsonl, csv) for a directory or a ``.jsonl`` file path."""
+    """(jsonl, csv) for a directory or a ``.jsonl`` file path (a directory named x.jsonl too)."""
     path = Path(path)
-    if path.suffix == ".jsonl":
+    if path.suffix == ".jsonl" and not path.is_dir():
         return path, path.with_suffix(".csv")
     return path / "stats.jsonl", path / "stats.csv"
 
 
 class StatsError(ValueError):
     """Statistics are missing, unreadable or lack required keys; the message says where."""
+
+
+class StatsWarning(UserWarning):
+    """A statistics file ended in half a row (a crash or a full disk); the row was dropped."""
 
 
 def read_stats(path: str | Path, missing_ok: bool = False) -> list[dict]:
@@ -57,15 +65,38 @@ def read_stats(path: str | Path, missing_ok: bool = False) -> list[dict]:
         if missing_ok:
             return []
         raise StatsError(f"statistics file not found: {jsonl}")
-    by_generation: dict[int, dict] = {}
-    with jsonl.open(encoding="utf-8") as handle:
-        for lineno, line in enumerate(handle, 1):
-            if line.strip():
-                row = _parse_row(line, f"{jsonl}:{lineno}")
-                by_generation[row["generation"]] = row
-    if not by_generation and not missing_ok:
+    rows, _complete = _read_rows(jsonl)
+    if not rows and not missing_ok:
         raise StatsError(f"{jsonl}: no statistics rows")
-    return [by_generation[g] for g in sorted(by_generation)]
+    return rows
+
+
+def _read_rows(jsonl: Path) -> tuple[list[dict], bool]:
+    """Rows by generation (last wins) and whether the file ended in a whole line.
+
+    A last line without its newline that is not valid JSON is what a writer
+    stopped mid-row leaves: it is dropped with a :class:`StatsWarning`.
+    """
+    try:
+        text = jsonl.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise StatsError(f"{jsonl}: not UTF-8 text (byte offset {exc.start})") from None
+    lines = text.split("\n")
+    tail = lines.pop()      # "" when the file ends in a newline
+    complete = not tail
+    if tail.strip():
+        try:
+            json.loads(tail)
+            lines.append(tail)   # a whole row, only its newline missing
+        except json.JSONDecodeError:
+            warnings.warn(f"{jsonl}:{len(lines) + 1}: dropped a partial last row (the writer "
+                          f"was stopped mid-row)", StatsWarning, stacklevel=3)
+    by_generation: dict[int, dict] = {}
+    for lineno, line in enumerate(lines, 1):
+        if line.strip():
+            row = _parse_row(line, f"{jsonl}:{lineno}")
+            by_generation[row["generation"]] = row
+    return [by_generation[g] for g in sorted(by_generation)], complete
 
 
 def _parse_row(line: str, where: str) -> dict:
@@ -82,40 +113,57 @@ def _parse_row(line: str, where: str) -> dict:
 
 
 class StatisticsWriter:
-    """Appends rows to stats.jsonl and stats.csv.
+    """Appends rows to stats.jsonl and stats.csv, each append fsynced.
 
     ``keep_before`` (the generation a resumed run starts at) drops rows of
     generations that will be run again, so a resume after a crash does not
-    leave duplicates.
+    leave duplicates.  Any rewrite (those rows, a partial last row, a missing or
+    partial CSV mirror) replaces both files atomically: a crash during it
+    leaves the old files whole.
     """
 
     def __init__(self, path: str | Path, keep_before: int | None = None):
         self.jsonl, self.csv = stats_paths(path)
         self.jsonl.parent.mkdir(parents=True, exist_ok=True)
-        rows = read_stats(self.jsonl, missing_ok=True)
-        if keep_before is not None and any(r["generation"] >= keep_before for r in rows):
+        rows, complete = _read_rows(self.jsonl) if self.jsonl.is_file() else ([], True)
+        stale = keep_before is not None and any(r["generation"] >= keep_before for r in rows)
+        if stale:
             rows = [r for r in rows if r["generation"] < keep_before]
-            self._rewrite(rows)
-        elif not self.csv.exists() and rows:
+        if stale or not complete or (rows and not _ends_whole(self.csv)):
             self._rewrite(rows)
 
     def _rewrite(self, rows: Iterable[dict]) -> None:
         rows = list(rows)
-        self.jsonl.write_text("".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
-        with self.csv.open("w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(SCALAR_KEYS)
-            writer.writerows(_csv_row(r) for r in rows)
+        table = io.StringIO(newline="")
+        writer = csv.writer(table)
+        writer.writerow(SCALAR_KEYS)
+        writer.writerows(_csv_row(r) for r in rows)
+        # The CSV first: the JSONL is the record the CSV is rebuilt from.
+        write_text_atomic(self.csv, table.getvalue())
+        write_text_atomic(self.jsonl, "".join(json.dumps(r, allow_nan=False) + "\n"
+                                              for r in rows))
 
     def write(self, row: dict) -> None:
-        with self.jsonl.open("a") as handle:
-            handle.write(json.dumps(row, allow_nan=False) + "\n")
-        new_file = not self.csv.exists()
-        with self.csv.open("a", newline="") as handle:
-            writer = csv.writer(handle)
-            if new_file:
-                writer.writerow(SCALAR_KEYS)
-            writer.writerow(_csv_row(row))
+        append_text_durable(self.jsonl, json.dumps(row, allow_nan=False) + "\n")
+        table = io.StringIO(newline="")
+        writer = csv.writer(table)
+        if not self.csv.exists():
+            writer.writerow(SCALAR_KEYS)
+        writer.writerow(_csv_row(row))
+        append_text_durable(self.csv, table.getvalue())
+
+
+def _ends_whole(path: Path) -> bool:
+    """Return True for an existing file that ends in a newline (no partial last line)."""
+    try:
+        with path.open("rb") as handle:
+            handle.seek(0, 2)
+            if handle.tell() == 0:
+                return False
+            handle.seek(-1, 2)
+            return handle.read(1) == b"\n"
+    except OSError:
+        return False
 
 
 def _csv_row(row: dict) -> list:

@@ -48,8 +48,9 @@ def graph_run(tmp_path_factory):
 def test_graph_run_writes_a_complete_run_directory(graph_run):
     for name in ("config.yaml", "stats.jsonl", "stats.csv", "champion.json"):
         assert (graph_run / name).is_file(), name
+    # gen-0000 is written before generation 0 is evaluated: a run stopped in it resumes.
     assert sorted(p.name for p in (graph_run / "checkpoints").iterdir()) == [
-        f"gen-{g:04d}.json" for g in range(1, 5)]
+        f"gen-{g:04d}.json" for g in range(0, 5)]
     assert len(list((graph_run / "champions").glob("gen-*.json"))) == 4
     champion = json.loads((graph_run / "champion.json").read_text())
     assert champion["output_map"]["lower"] and champion["metadata"]["sim_settings"]["episode"]
@@ -191,7 +192,8 @@ def test_ctrl_c_stops_the_in_process_backend_at_once(tmp_path):
                             stderr=subprocess.STDOUT, text=True)
     checkpoints = tmp_path / "slow" / "checkpoints"
     deadline = time.monotonic() + 120
-    while not (checkpoints.exists() and any(checkpoints.iterdir())):
+    # gen-0000 is on disk before the pool starts: wait for the pool's processes too.
+    while not (checkpoints.exists() and any(checkpoints.iterdir()) and children_of(proc.pid)):
         assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()
         time.sleep(0.2)
     pool = children_of(proc.pid)

@@ -93,3 +93,47 @@ def test_a_parents_bad_key_is_reported_against_the_child(tmp_path):
 ])
 def test_presets_differ_from_their_parents_only_where_documented(preset, parent, keys):
     assert differing_keys(load_run_config(preset), load_run_config(parent)) == keys
+
+
+# ------------------------------------------------- bounds and names (issue #13, item 14)
+
+@pytest.mark.parametrize("prefix", ["/w", "w/", "w//x", "9w", "w-x", "w x", "", "ü"])
+def test_a_namespace_prefix_that_makes_no_ros_namespace_is_refused(tmp_path, prefix):
+    bad = write(tmp_path / "ns.yaml", f"graph:\n  namespace_prefix: {prefix!r}\n")
+    with pytest.raises(ConfigError, match="graph.namespace_prefix"):
+        load_run_config(bad)
+
+
+@pytest.mark.parametrize("prefix", ["w", "farm/w", "_pair_", "W2x"])
+def test_valid_namespace_prefixes_load(tmp_path, prefix):
+    ok = write(tmp_path / "ns.yaml", f"graph:\n  namespace_prefix: {prefix}\n")
+    assert load_run_config(ok).graph.namespace_prefix == prefix
+
+
+@pytest.mark.parametrize("text, key", [
+    ("neat:\n  population_size: 100001\n", "neat.population_size"),
+    ("run:\n  workers: 257\n", "run.workers"),
+])
+def test_population_and_workers_have_upper_bounds(tmp_path, text, key):
+    with pytest.raises(ConfigError, match=key):
+        load_run_config(write(tmp_path / "big.yaml", text))
+
+
+@pytest.mark.parametrize("name", ["a/b", "..", ".hidden", "-x", "a b", "x" * 129])
+def test_run_names_must_be_one_plain_folder_name(tmp_path, name):
+    with pytest.raises(ConfigError, match="run.name"):
+        load_run_config(write(tmp_path / "n.yaml", f"run:\n  name: {name!r}\n"))
+    assert load_run_config(write(tmp_path / "ok.yaml", "run:\n  name: x.jsonl\n")).run.name
+
+
+def test_config_yaml_is_written_atomically(tmp_path, monkeypatch):
+    import msg_config.files as files
+    target = write(tmp_path / "config.yaml", "seed: 3\n")
+
+    def crash(*_args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(files.os, "replace", crash)
+    with pytest.raises(OSError):
+        save_run_config(load_run_config("quick"), target)
+    assert target.read_text() == "seed: 3\n" and list(tmp_path.iterdir()) == [target]
