@@ -28,6 +28,7 @@ from PIL import Image, ImageDraw
 from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
 from biped_sim.episode import EpisodeRunner
 from biped_sim.skeleton import TICK_SPACING, TICKS
+from msg_config.files import write_text_atomic
 from msg_config.interface import JOINT_NAMES
 
 
@@ -155,7 +156,7 @@ def render_episode(runner: EpisodeRunner, controller, out_dir, every: int = 6,
     frames[0].save(paths["gif"], save_all=True, append_images=frames[1:], loop=0,
                    duration=max(20, int(round(1000 * every * runner.control_dt))))
     summary = runner.result().to_dict() | {"finished": runner.done, "frames": len(frames)}
-    paths["summary"].write_text(json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(paths["summary"], json.dumps(summary, indent=2) + "\n")
     return paths
 
 

@@ -28,8 +28,9 @@ from pathlib import Path
 
 from evolution_manager.biped_task import render_walk, replay_episode
 from evolution_manager.run_config import load_run_config
-from neat_brain.statistics import read_stats
+from msg_config.files import write_text_atomic
 from neat_brain.genome import load_genome
+from neat_brain.statistics import read_stats
 
 
 def stage_chain(run_dir: Path) -> list[Path]:
@@ -121,8 +122,8 @@ def curate(run_dirs: list[Path], out: Path, render_steps: int = 1200) -> list[di
     draw_network(champion, out / "network.png",
                  title=f"{out.name} champion (seed {rows[best_index]['seed']})")
     render_walk(champion, load_run_config(best / "config.yaml"), out, render_steps)
-    (out / "table.json").write_text(json.dumps(rows, indent=1) + "\n")
-    (out / "table.md").write_text(table_markdown(rows))
+    write_text_atomic(out / "table.json", json.dumps(rows, indent=1) + "\n")
+    write_text_atomic(out / "table.md", table_markdown(rows))
     return rows
 
 
@@ -145,8 +146,8 @@ def refresh(folder: Path, render_steps: int = 1200) -> list[dict]:
     best = max(rows, key=lambda r: r["distance_m"])
     render_walk(load_genome(folder / f"seed{best['seed']}" / "champion.json"), config, folder,
                 render_steps)
-    (folder / "table.json").write_text(json.dumps(rows, indent=1) + "\n")
-    (folder / "table.md").write_text(table_markdown(rows))
+    write_text_atomic(folder / "table.json", json.dumps(rows, indent=1) + "\n")
+    write_text_atomic(folder / "table.md", table_markdown(rows))
     return rows
 
 
