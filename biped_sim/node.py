@@ -32,26 +32,39 @@ start to its end), the target messages the lockstep sim did not apply because
 their tag was not the step it was waiting on: answers to an earlier step or
 episode (typically the brain's cached answer to a re-sent observation that
 arrives after the step was taken), duplicates, untagged messages and other
-publishers' messages.  Malformed messages (wrong length, NaN, inf) with the
-right tag are logged and ignored, not counted; realtime mode drops nothing.
+publishers' messages.  ``rejected_mac`` counts those with the right tag but
+no or a wrong MAC, ``malformed_messages`` those with the right tag (and MAC)
+but not 11 finite values; realtime mode drops nothing by tag.  Rejects are
+counted, never logged one by one (a flood would cost a log call per message):
+one line per episode names them, and the status topic reports the totals.
+
+Authentication (:mod:`msg_config.auth`): with a secret (the manager's, for a
+spawned worker, or ``secret_file``) every observation and summary carries a
+MAC, only target messages with a valid MAC are applied, and only settings
+changes signed by the manager for this process's instance are taken.  Without
+one, everything is as above and unauthenticated.
 """
 
 from __future__ import annotations
 
 import secrets
 import sys
+from collections import Counter
 
 import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
 
 from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
 from biped_sim.episode import EpisodeRunner
+from biped_sim.markers import body_boxes, marker_every
+from msg_config import auth
 from msg_config import ros as ros_contract
 from msg_config.config import ConfigError
 from msg_config.interface import (JOINT_NAMES, LOCKSTEP_TAG_PREFIX, NUM_JOINTS,
@@ -59,6 +72,9 @@ from msg_config.interface import (JOINT_NAMES, LOCKSTEP_TAG_PREFIX, NUM_JOINTS,
 
 SECTIONS = (("sim", SimConfig), ("episode", EpisodeConfig), ("inputs", InputsConfig))
 SECTION_PREFIXES = frozenset(prefix for prefix, _cls in SECTIONS)
+# Counted per episode, in its summary: wrong or no tag (stale, duplicate, stray), right
+# tag but no or a wrong MAC (with a secret), right tag and MAC but not 11 finite values.
+REJECT_REASONS = ("dropped_messages", "rejected_mac", "malformed_messages")
 
 
 def build_runner(sections: dict) -> EpisodeRunner:
@@ -75,18 +91,34 @@ def check_node_settings(overrides: dict) -> None:
     if overrides.get("telemetry_every", 0) < 0:
         raise ConfigError("ROS parameters", "telemetry_every", "an integer >= 0",
                           overrides["telemetry_every"])
+    check_marker_settings(overrides)
+
+
+def check_marker_settings(overrides: dict) -> None:
+    """Raise ConfigError for a markers.* setting of the wrong type or out of range."""
+    if "markers.in_lockstep" in overrides and not isinstance(overrides["markers.in_lockstep"],
+                                                             bool):
+        raise ConfigError("ROS parameters", "markers.in_lockstep", "bool",
+                          overrides["markers.in_lockstep"])
+    if "markers.rate_hz" in overrides:
+        rate = overrides["markers.rate_hz"]
+        if isinstance(rate, bool) or not isinstance(rate, float) or not 0.0 <= rate <= 1000.0:
+            raise ConfigError("ROS parameters", "markers.rate_hz",
+                              "a double in [0.0, 1000.0] (0.0: no markers)", rate)
 
 
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sim", **kwargs)
         self._declare_parameters()
+        self.guard = ros_contract.WorkerAuth(self, "sim")  # before the set callbacks: it declares
         self.sections = self._read_sections()
         self.runner = build_runner(self.sections)
         self._settings_pending = False  # section parameters set since the last reset
         self.mode = self.get_parameter("mode").value
         self.telemetry_every = int(self.get_parameter("telemetry_every").value)
         self.auto_reset = bool(self.get_parameter("auto_reset").value)
+        self._read_marker_settings()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -95,10 +127,11 @@ class SimNode(Node):
         self.nonce = secrets.token_hex(3)  # stale tags from an earlier sim process never match
         self.pending_obs = None
         self.active = False
-        self.dropped_messages = 0  # in the current episode (reset at each start)
+        self.rejects = Counter()  # messages not taken in the current episode, per reason
         self.last_targets = None
 
         self._make_interfaces()
+        self.guard.start()
         period = 1.0 / self.sections["sim"].control_hz
         if self.mode == "realtime":
             self.create_timer(period, self._realtime_tick)
@@ -135,6 +168,7 @@ class SimNode(Node):
             read_only=True))
         self.declare_parameter("frame_id", "world", ParameterDescriptor(
             description="frame of center_of_mass"))
+        self._declare_marker_parameters()
         for prefix, cls in SECTIONS:
             ros_contract.declare_section(self, cls, prefix)
 
@@ -155,12 +189,16 @@ class SimNode(Node):
         self.pub_com = pub("center_of_mass")
         self.pub_episode = pub("episode")
         self.pub_clock = pub("clock")
+        self.pub_markers = pub("markers")
         ros_contract.subscription(self, "target_angles", self._on_targets)
         srv_type, srv_name = ros_contract.service("reset")
         self.create_service(srv_type, srv_name, self._on_reset)
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Accept or refuse a set (on-set callback): no change to the node's state."""
+        authorized = self.guard.authorize(params)
+        if not authorized.successful:
+            return authorized
         overrides = {p.name: p.value for p in params}
         try:
             check_node_settings(overrides)
@@ -173,10 +211,12 @@ class SimNode(Node):
         """Take the settings of a set that succeeded (post-set callback)."""
         self.telemetry_every = int(self.get_parameter("telemetry_every").value)
         self.auto_reset = bool(self.get_parameter("auto_reset").value)
+        self._read_marker_settings()
         if any(p.name.split(".")[0] in SECTION_PREFIXES for p in params):
             # Read at the next reset, once: a settings service call sets its
             # parameters one by one, and reading the sections costs milliseconds.
             self._settings_pending = True
+        self.guard.applied(params)  # the ack, once the set is taken
 
     def _take_pending_settings(self) -> None:
         """Rebuild the world if sets since the last reset changed its sections."""
@@ -201,10 +241,11 @@ class SimNode(Node):
         obs = self.runner.reset()
         self.active = True
         self.last_targets = None
-        self.dropped_messages = 0
+        self.rejects = Counter()
         if why:
             self.get_logger().info(f"episode {self.episode_id} started {why}")
         self._publish_telemetry(obs)
+        self._publish_markers(obs)
         self._publish_observation(obs)
         return self.episode_id
 
@@ -214,22 +255,29 @@ class SimNode(Node):
         return response
 
     def _on_targets(self, msg) -> None:
-        tag = ros_contract.array_tag(msg)
-        if self.mode == "lockstep":
-            if (not self.active or self.pending_obs is None
-                    or tag != (self.episode_id, self.pending_obs.step)):
-                self.dropped_messages += 1
-                return
-        problem = ros_contract.check_array(msg, NUM_JOINTS)
-        if problem:
-            self.get_logger().warning(f"ignoring malformed target_angles: {problem}",
-                                      throttle_duration_sec=2.0)
+        # Rejects are counted, never logged one by one: a flood must cost no log calls.
+        reason = self._reject_reason(msg)
+        if reason:
+            self.rejects[reason] += 1
+            self.guard.reject(reason)
             return
         targets = np.asarray(msg.data, dtype=np.float64)
         if self.mode == "lockstep":
             self._advance(targets)
         else:
             self.last_targets = targets
+
+    def _reject_reason(self, msg) -> str:
+        """Why a target message is not taken ('' if it is); cheap checks first."""
+        if self.mode == "lockstep" and (
+                not self.active or self.pending_obs is None
+                or ros_contract.array_tag(msg) != (self.episode_id, self.pending_obs.step)):
+            return "dropped_messages"
+        if not ros_contract.array_mac_ok(msg, self.guard.secret, auth.TARGETS):
+            return "rejected_mac"
+        if ros_contract.check_array(msg, NUM_JOINTS):
+            return "malformed_messages"
+        return ""
 
     def _realtime_tick(self) -> None:
         if not self.active:
@@ -243,6 +291,7 @@ class SimNode(Node):
         obs = self.runner.step(targets)
         if self.telemetry_every and obs.step % self.telemetry_every == 0:
             self._publish_telemetry(obs)
+        self._publish_markers(obs)
         if self.runner.done:
             self._finish(obs)
         else:
@@ -253,8 +302,11 @@ class SimNode(Node):
         self.pending_obs = None
         self._publish_telemetry(obs)
         summary = {"episode_id": self.episode_id, **self.runner.result().to_dict(),
-                   "dropped_messages": self.dropped_messages}
-        self.pub_episode.publish(ros_contract.episode_status(summary))
+                   **{reason: self.rejects[reason] for reason in REJECT_REASONS}}
+        self.pub_episode.publish(ros_contract.episode_status(summary, self.guard.secret))
+        if self.rejects:  # one line per episode, however many there were
+            self.get_logger().warning(f"episode {self.episode_id}: not taken: " + ", ".join(
+                f"{reason} {count}" for reason, count in sorted(self.rejects.items())))
         self.get_logger().info(
             f"episode {self.episode_id} ended by {summary['reason']} after {summary['steps']} "
             f"steps: fitness {summary['fitness']:.4f} m"
@@ -272,7 +324,7 @@ class SimNode(Node):
         self.pending_obs = obs
         prefix = LOCKSTEP_TAG_PREFIX if self.mode == "lockstep" else REALTIME_TAG_PREFIX
         self.pub_inputs.publish(ros_contract.lockstep_array(obs.inputs, self.episode_id, obs.step,
-                                                            prefix))
+                                                            prefix, self.guard.secret))
 
     def _publish_telemetry(self, obs) -> None:
         stamp = _sim_stamp(obs.time)
@@ -292,6 +344,49 @@ class SimNode(Node):
         com.header.frame_id = self.get_parameter("frame_id").value
         com.point.x, com.point.y, com.point.z = (float(v) for v in obs.com)
         self.pub_com.publish(com)
+
+    # ------------------------------------------------------------------ markers
+
+    def _declare_marker_parameters(self) -> None:
+        self.declare_parameter("markers.rate_hz", 30.0, ParameterDescriptor(
+            description="publish the skeleton on biped/markers (MarkerArray, one CUBE per body) "
+                        "at this rate of sim time: every round(control_hz / rate_hz) control "
+                        "steps (0.0: never)",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1000.0,
+                                                     step=0.0)]))
+        self.declare_parameter("markers.in_lockstep", False, ParameterDescriptor(
+            description="publish markers in lockstep mode too (realtime always does when "
+                        "markers.rate_hz > 0); off by default: evolution needs no viewer"))
+
+    def _read_marker_settings(self) -> None:
+        wanted = (self.mode == "realtime"
+                  or bool(self.get_parameter("markers.in_lockstep").value))
+        self.marker_rate_hz = float(self.get_parameter("markers.rate_hz").value) if wanted else 0.0
+
+    def _publish_markers(self, obs) -> None:
+        # Per step, as control_hz may change at a reset.
+        every = marker_every(self.marker_rate_hz, self.sections["sim"].control_hz)
+        if not every or obs.step % every:
+            return
+        self.pub_markers.publish(marker_array(body_boxes(self.runner.skeleton),
+                                              _sim_stamp(obs.time),
+                                              self.get_parameter("frame_id").value))
+
+
+def marker_array(boxes, stamp: Time, frame_id: str) -> MarkerArray:
+    """One CUBE marker per body box, ids = BODY_NAMES order, namespace 'biped'."""
+    markers = MarkerArray()
+    for index, box in enumerate(boxes):
+        marker = Marker(ns="biped", id=index, type=Marker.CUBE, action=Marker.ADD,
+                        frame_locked=False)
+        marker.header.stamp, marker.header.frame_id = stamp, frame_id
+        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = box.position
+        (marker.pose.orientation.x, marker.pose.orientation.y, marker.pose.orientation.z,
+         marker.pose.orientation.w) = box.orientation
+        marker.scale.x, marker.scale.y, marker.scale.z = box.size
+        marker.color.r, marker.color.g, marker.color.b, marker.color.a = box.color
+        markers.markers.append(marker)
+    return markers
 
 
 def _sim_stamp(seconds: float) -> Time:

@@ -30,7 +30,7 @@ from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, config_dige
                                           save_run_config)
 from evolution_manager.biped_task import InProcessEvaluator
 from evolution_manager.run_dir import RunDirectory, checkpoint_files
-from evolution_manager.workers import WorkerPair, stop_all
+from evolution_manager.workers import WorkerPair, new_run_id, run_namespaces, stop_all
 from msg_config.config import ConfigError
 
 
@@ -194,13 +194,15 @@ class GraphBackend:
                 f"{', '.join(namespaces)}")
         else:
             count = config.run.workers or os.cpu_count() or 1
-            namespaces = [f"/{config.graph.namespace_prefix}{k}" for k in range(count)]
+            # A run id of its own: two runs on one ROS domain never share a namespace.
+            run_id = new_run_id()
+            namespaces = run_namespaces(config.graph.namespace_prefix, count, run_id)
             self.pairs = [WorkerPair(ns, log_dir=log_dir, composed=composed) for ns in namespaces]
             for pair in self.pairs:
                 pair.start()
             how = "composed in one process each" if composed else "two processes each"
-            say(f"[evolve] started {count} worker pair(s) (sim + brain, {how}) in "
-                f"{', '.join(namespaces)}")
+            say(f"[evolve] run id {run_id}: started {count} worker pair(s) (sim + brain, {how}, "
+                f"authenticated) in {', '.join(namespaces)}")
         self.evaluator = GraphEvaluator(self.node, config, namespaces, self.pairs, log=say)
 
     def evaluate(self, genomes):

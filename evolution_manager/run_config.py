@@ -112,6 +112,10 @@ class GraphSettings:
                               "(0 = automatic: 5 s + 5 ms per step)")
     max_attempts: int = setting(5, minimum=1,
                                 doc="evaluation attempts per genome before giving up")
+    secret_file: str = setting(
+        "", doc="lockstep secret shared with external workers (mode 0600; `python -m "
+                "msg_config.auth FILE` writes one); empty: external workers unauthenticated. "
+                "Spawned workers always get a fresh secret of their own")
 
     def validate(self, source: str, prefix: str) -> None:
         namespace = f"/{self.namespace_prefix}0"

@@ -4,6 +4,12 @@ No ROS import: the pairs are plain `python -m biped_sim.node` / `python -m
 neat_brain.node` processes with `--ros-args`; what they talk about is the
 graph evaluator's business.  Children die with their parent (PR_SET_PDEATHSIG),
 so even a `kill -9` of `evolve` leaves no orphans.
+
+Each start of a pair draws a fresh secret (msg_config.auth) and hands it to
+the children in their environment only: never on a topic or in a parameter,
+so no other process on the DDS domain can authenticate as this pair or its
+manager.  A run's pairs live in namespaces of their own (:func:`run_namespaces`),
+so two runs on one domain never share one.
 """
 
 from __future__ import annotations
@@ -11,6 +17,7 @@ from __future__ import annotations
 import ctypes
 import json
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -18,7 +25,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from msg_config import auth
 from msg_config.config import flatten, unflatten
+from msg_config.files import write_text_atomic
 
 PR_SET_PDEATHSIG = 1
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -31,8 +40,21 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
         pass
 
 
-def child_environment() -> dict:
+def new_run_id() -> str:
+    """Return a random run id (8 hex digits) naming one run's namespaces (run_namespaces)."""
+    return secrets.token_hex(4)
+
+
+def run_namespaces(prefix: str, count: int, run_id: str) -> list[str]:
+    """Namespaces of a run's worker pairs: /r<run id>_<prefix>0, ... (one run's own)."""
+    return [f"/r{run_id}_{prefix}{k}" for k in range(count)]
+
+
+def child_environment(secret: bytes | None = None) -> dict:
     env = dict(os.environ)
+    env.pop(auth.SECRET_ENV, None)  # a child gets its own pair's secret or none
+    if secret is not None:
+        env[auth.SECRET_ENV] = auth.secret_to_text(secret)
     # The children import this source tree, whatever the caller's working directory.
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(PROJECT_ROOT), env.get("PYTHONPATH", ""))
                                         if p)
@@ -61,7 +83,7 @@ def params_file_text(parameters: dict, node: str = "/**") -> str:
 
 def write_params_file(path: Path, parameters: dict, node: str = "/**") -> Path:
     """Write a ROS 2 params YAML file (flat dotted names nest, the way ROS reads them)."""
-    Path(path).write_text(params_file_text(parameters, node))
+    write_text_atomic(path, params_file_text(parameters, node))
     return Path(path)
 
 
@@ -94,7 +116,7 @@ def sim_params_text(genome_file: Path) -> str:
 def write_sim_params(genome_file: Path) -> Path:
     """Write a genome's sim params file beside it (see :func:`sim_params_path`)."""
     out = sim_params_path(genome_file)
-    out.write_text(sim_params_text(genome_file))
+    write_text_atomic(out, sim_params_text(genome_file))
     return out
 
 
@@ -113,22 +135,27 @@ class WorkerPair:
     processes: list = field(default_factory=list)
     starts: int = 0
     composed: bool = True              # both nodes in one process (evolution_manager.pair)
+    authenticated: bool = True         # a fresh secret per start (no: as a user's nodes)
+    secret: bytes | None = field(default=None, repr=False)
+    past_pids: set = field(default_factory=set)  # of earlier starts: their late messages
 
     def start(self) -> None:
         self.stop()
         self.starts += 1
+        self.secret = auth.new_secret() if self.authenticated else None
         # The run's settings come later, as parameters (GraphEvaluator): the same path
         # as for external workers.
         sim_params = {"mode": "lockstep", "autostart": False}
         if self.composed:
             self.processes = [self._spawn(node_command("evolution_manager.pair", self.namespace,
-                                                       sim_params), "pair")]
+                                                       sim_params), "pair", self.secret)]
             return
         sim = node_command("biped_sim.node", self.namespace, sim_params)
         brain = node_command("neat_brain.node", self.namespace)
-        self.processes = [self._spawn(sim, "sim"), self._spawn(brain, "brain")]
+        self.processes = [self._spawn(sim, "sim", self.secret),
+                          self._spawn(brain, "brain", self.secret)]
 
-    def _spawn(self, cmd: list[str], role: str) -> subprocess.Popen:
+    def _spawn(self, cmd: list[str], role: str, secret: bytes | None = None) -> subprocess.Popen:
         out = subprocess.DEVNULL
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -136,7 +163,7 @@ class WorkerPair:
             out = open(self.log_dir / f"{name}-{role}.log", "ab")
         # A new session: Ctrl-C in the terminal reaches `evolve` only, which then
         # stops the children in order instead of racing them.
-        return subprocess.Popen(cmd, env=child_environment(), stdin=subprocess.DEVNULL,
+        return subprocess.Popen(cmd, env=child_environment(secret), stdin=subprocess.DEVNULL,
                                 stdout=out, stderr=subprocess.STDOUT,
                                 preexec_fn=_die_with_parent, start_new_session=True)
 
@@ -158,6 +185,7 @@ class WorkerPair:
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+        self.past_pids.update(self.pids)
         self.processes = []
 
 

@@ -68,6 +68,9 @@ QOS_PROFILES: dict[str, QosSpec] = {
     # /clock follows the ROS convention (rosgraph_msgs/Clock, best effort is common
     # but reliable keeps lockstep sim time exact for use_sim_time nodes).
     "clock": QosSpec("reliable", "volatile", 10, "simulation time"),
+    # Worker status: transient local so a manager that subscribes late still sees each
+    # node's last status; depth 10 so the sim's and the brain's (two writers) both arrive.
+    "status": QosSpec("reliable", "transient_local", 10, "worker ready signals and acks"),
 }
 
 TOPICS: dict[str, Endpoint] = {
@@ -94,11 +97,25 @@ TOPICS: dict[str, Endpoint] = {
         "biped/episode", "diagnostic_msgs/msg/DiagnosticStatus", "latched",
         "summary of the last finished episode: message = termination reason, values = "
         "episode_id, steps, fitness, left_x, right_x (floats as exact repr strings)"),
+    "status": Endpoint(
+        "biped/status", "diagnostic_msgs/msg/DiagnosticStatus", "status",
+        "worker status: name = sim or brain, values = instance (random per process), pid, "
+        "applied (the last settings counter taken), reject counters and, with a secret, a "
+        "MAC; published at start-up (the ready signal), after each authorized settings "
+        "change (the ack) and when reject counters changed (at most once per "
+        "report_period_s)"),
     "clock": Endpoint(
         # Relative like the rest: a sim in the root namespace publishes /clock, each
         # worker pair its own /wK/clock (W sims on one /clock would interleave times).
         "clock", "rosgraph_msgs/msg/Clock", "clock",
         "simulation time, for nodes run with use_sim_time:=true"),
+    "markers": Endpoint(
+        # Latched: a viewer started later (RViz, Foxglove) still draws the last pose.
+        "biped/markers", "visualization_msgs/msg/MarkerArray", "latched",
+        "the skeleton for RViz / Foxglove: one CUBE marker per body (namespace "
+        "`biped`, id = BODY_NAMES index, frame `world`), every round(control_hz / "
+        "markers.rate_hz) control steps in realtime mode, in lockstep too with "
+        "markers.in_lockstep"),
 }
 
 SERVICES: dict[str, Endpoint] = {

@@ -9,17 +9,23 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import json
 import math
+import os
+import secrets
+import struct
 import typing
+from collections import Counter
 from typing import Any, Iterable
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType)
+                                ParameterType, SetParametersResult)
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from msg_config import auth
 from msg_config.config import ConfigError, flatten, from_mapping, to_mapping, unflatten
 from msg_config.interface import (LOCKSTEP_TAG_PREFIX, QOS_PROFILES, SERVICES, TOPICS, make_tag,
                                   parse_any_tag, parse_tag)
@@ -38,20 +44,24 @@ def run_nodes(*node_classes, args=None) -> int:
     rclpy.init(args=args if args is not None else sys.argv)
     executor = SingleThreadedExecutor()
     nodes = []
+    code = 0
     try:
-        nodes = [cls() for cls in node_classes]
-        for node in nodes:
-            executor.add_node(node)
+        for cls in node_classes:
+            nodes.append(cls())
+            executor.add_node(nodes[-1])
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except auth.SecretError as exc:  # a clear refusal, not a traceback
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-    return 0
+    return code
 
 
 def qos(profile_key: str) -> QoSProfile:
@@ -78,6 +88,17 @@ def topic(key: str) -> tuple[type, str, QoSProfile]:
     return interface_class(endpoint.type), endpoint.name, qos(endpoint.qos)
 
 
+def keep_all(profile: QoSProfile) -> QoSProfile:
+    """Return the same QoS keeping every sample until taken (history is not matched).
+
+    For a reader of a latched topic (depth 1) that others can publish on too: a
+    flood of forged samples must not push out the one genuine message, which is
+    never re-sent (an episode summary, a worker's ack).
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=profile.depth,
+                      reliability=profile.reliability, durability=profile.durability)
+
+
 def _quiet_events():
     # rclpy adds two QoS-event waitables (incompatible QoS / type) to every publisher
     # and subscription by default; rebuilding them into the wait set on every spin
@@ -95,8 +116,16 @@ def publisher(node, key: str):
 
 
 def subscription(node, key: str, callback):
-    """Create a subscription to one of TOPICS, with its documented type and QoS."""
+    """Create a subscription to one of TOPICS, with its documented type and QoS.
+
+    A lockstep reader keeps every sample until taken (history is not matched
+    between the ends, so every publisher still matches): with KEEP_LAST, a
+    flood from another publisher would push the peer's one message out of the
+    queue again and again, and the episode would stall.
+    """
     msg_type, name, profile = topic(key)
+    if TOPICS[key].qos == "lockstep":
+        profile = keep_all(profile)
     return node.create_subscription(msg_type, name, callback, profile,
                                     event_callbacks=_quiet_events()[1])
 
@@ -131,9 +160,39 @@ def array_step(msg: Float64MultiArray) -> tuple[str, int] | None:
 
 
 def lockstep_array(values: Iterable[float], episode_id: str, step: int,
-                   prefix: str = LOCKSTEP_TAG_PREFIX) -> Float64MultiArray:
+                   prefix: str = LOCKSTEP_TAG_PREFIX,
+                   secret: bytes | None = None) -> Float64MultiArray:
     """Build an observation array tagged with its episode and step (lockstep by default)."""
-    return tagged_array(values, make_tag(episode_id, step, prefix))
+    return signed_array(values, make_tag(episode_id, step, prefix), secret, auth.OBSERVATION)
+
+
+def signed_array(values: Iterable[float], tag: str, secret: bytes | None,
+                 kind: str) -> Float64MultiArray:
+    """Build a tagged array with its MAC (over kind, tag, values) in ``layout.dim[1].label``.
+
+    The second dimension has size 1 (an n x 1 array: same values, same order), so
+    tools that read the layout see the same data.  No secret: a plain tagged array.
+    """
+    msg = tagged_array(values, tag)
+    if secret is not None:
+        code = auth.mac(secret, kind, tag, _float_bytes(msg.data))
+        msg.layout.dim.append(MultiArrayDimension(label=auth.MAC_LABEL + code, size=1, stride=1))
+    return msg
+
+
+def array_mac_ok(msg: Float64MultiArray, secret: bytes | None, kind: str) -> bool:
+    """Whether a tagged array carries the MAC of its tag and values (always, with no secret)."""
+    if secret is None:
+        return True
+    dims = msg.layout.dim
+    if len(dims) < 2 or not dims[1].label.startswith(auth.MAC_LABEL):
+        return False
+    return auth.verify(secret, dims[1].label[len(auth.MAC_LABEL):], kind, dims[0].label,
+                       _float_bytes(msg.data))
+
+
+def _float_bytes(values) -> bytes:
+    return struct.pack(f">{len(values)}d", *values)
 
 
 def check_array(msg: Float64MultiArray, expected_length: int) -> str | None:
@@ -147,7 +206,10 @@ def check_array(msg: Float64MultiArray, expected_length: int) -> str | None:
 
 # ---------------------------------------------------------- episode summary message
 
-def episode_status(summary: dict) -> DiagnosticStatus:
+MAC_KEY = "mac"  # the last KeyValue of a signed DiagnosticStatus
+
+
+def episode_status(summary: dict, secret: bytes | None = None) -> DiagnosticStatus:
     """Build the DiagnosticStatus of a finished episode; floats as repr to round-trip exactly."""
     status = DiagnosticStatus()
     status.level = DiagnosticStatus.OK
@@ -155,15 +217,53 @@ def episode_status(summary: dict) -> DiagnosticStatus:
     status.message = str(summary.get("reason", ""))
     status.values = [KeyValue(key=str(k), value=repr(v) if isinstance(v, float) else str(v))
                      for k, v in summary.items()]
-    return status
+    return sign_status(status, secret, auth.SUMMARY)
 
 
 def parse_episode_status(status: DiagnosticStatus) -> dict:
     """Inverse of :func:`episode_status`: numbers come back as int/float, the rest as str."""
     out: dict[str, Any] = {}
     for kv in status.values:
-        out[kv.key] = _parse_scalar(kv.value)
+        if kv.key != MAC_KEY:
+            out[kv.key] = _parse_scalar(kv.value)
     return out
+
+
+def _status_bytes(status: DiagnosticStatus) -> bytes:
+    pairs = [("message", status.message)] + [(kv.key, kv.value) for kv in status.values
+                                             if kv.key != MAC_KEY]
+    return auth.encode_pairs(pairs)
+
+
+def sign_status(status: DiagnosticStatus, secret: bytes | None, kind: str) -> DiagnosticStatus:
+    """Append the MAC of a status (name, message, values) as its last value; no secret: as is."""
+    if secret is not None:
+        code = auth.mac(secret, kind, status.name, _status_bytes(status))
+        status.values.append(KeyValue(key=MAC_KEY, value=code))
+    return status
+
+
+def status_signature(status: DiagnosticStatus, secret: bytes | None, kind: str) -> str:
+    """Check a MAC: 'valid', 'invalid', 'unsigned' (none) or 'unchecked' (no secret)."""
+    given = [kv.value for kv in status.values if kv.key == MAC_KEY]
+    if not given:
+        return "unsigned"
+    if secret is None:
+        return "unchecked"
+    ok = auth.verify(secret, given[-1], kind, status.name, _status_bytes(status))
+    return "valid" if ok else "invalid"
+
+
+def worker_status(role: str, values: dict, secret: bytes | None) -> DiagnosticStatus:
+    """Build a worker's status message (the ``status`` topic): values as strings, signed."""
+    status = DiagnosticStatus(level=DiagnosticStatus.OK, name=role, message="ready")
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    return sign_status(status, secret, auth.STATUS)
+
+
+def parse_worker_status(status: DiagnosticStatus) -> dict:
+    """Return the values of a worker status (numbers as int), its role under ``role``."""
+    return {"role": status.name, **parse_episode_status(status)}
 
 
 def _parse_scalar(text: str) -> Any:
@@ -348,3 +448,135 @@ def _from_parameter_value(value: Any, hint, meta: dict) -> Any:
     if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
         return list(value)
     return value
+
+
+# ------------------------------------------------- authenticated settings and status
+
+AUTH_PARAMETER = "auth"  # "<counter>:<MAC>" of a settings change, written by the manager
+AUTH_REFUSAL = "auth: "  # the reason of every refusal for lack of authorization starts so
+
+
+def parameter_list(values: dict) -> list[Parameter]:
+    """Parameters of flat values (rclpy types [] as a byte array: empty lists are strings)."""
+    return [Parameter(name, Parameter.Type.STRING_ARRAY, []) if value == []
+            else Parameter(name, value=value) for name, value in values.items()]
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        return value
+    return list(value)
+
+
+def _parameter_bytes(params: Iterable[Parameter]) -> bytes:
+    # As the receiver sees them: name, type and value, sorted by name, without `auth`.
+    shown = sorted((p.name, f"{p.type_.value}:{json.dumps(_plain(p.value))}") for p in params
+                   if p.name != AUTH_PARAMETER)
+    return auth.encode_pairs(shown)
+
+
+def signed_parameters(values: dict, secret: bytes | None, instance: str,
+                      counter: int) -> list[Parameter]:
+    """Build a settings change for one worker instance: the values and their `auth`.
+
+    The MAC covers the receiving instance and the counter, so a change recorded on the
+    wire cannot be replayed (counters only go up) nor sent to another process.
+    """
+    params = [Parameter.from_parameter_msg(p.to_parameter_msg()) for p in parameter_list(values)]
+    code = (auth.mac(secret, auth.PARAMETERS, f"{instance}:{counter}", _parameter_bytes(params))
+            if secret is not None else "")
+    return params + [Parameter(AUTH_PARAMETER, value=f"{counter}:{code}")]
+
+
+def authorize_parameters(params: list[Parameter], secret: bytes | None, instance: str,
+                         last_counter: int) -> tuple[str, int | None]:
+    """('', counter) when a set may go ahead, else (why, None); no secret: any set may."""
+    given = next((p.value for p in params if p.name == AUTH_PARAMETER), None)
+    counter_text, _sep, code = str(given or "").partition(":")
+    counter = int(counter_text) if counter_text.isdigit() else None
+    if secret is None:
+        return "", counter
+    if given is None:
+        return (AUTH_REFUSAL + "this worker takes settings only from the manager that "
+                "holds its secret"), None
+    if counter is None or counter <= last_counter:
+        return AUTH_REFUSAL + "a replayed or out-of-order settings change", None
+    if not auth.verify(secret, code, auth.PARAMETERS, f"{instance}:{counter}",
+                       _parameter_bytes(params)):
+        return (AUTH_REFUSAL + "wrong MAC (another secret, or meant for another instance "
+                "of this worker)"), None
+    return "", counter
+
+
+class WorkerAuth:
+    """A worker node's secret, instance id, settings authorization, status and reject counts.
+
+    The node calls :meth:`authorize` first in its on-set callback, :meth:`applied`
+    last in its post-set callback, and :meth:`reject` for every message it does
+    not take: rejects are counted per reason and logged as one summary at most
+    every ``report_period_s``, never one log call per message (a flood would
+    otherwise cost a log call per message).
+    """
+
+    def __init__(self, node, role: str):
+        node.declare_parameter("secret_file", "", ParameterDescriptor(
+            description="file holding this pair's secret (mode 0600, shared with the manager): "
+                        "lockstep messages and settings changes are then authenticated; empty: "
+                        "the secret the manager gave a spawned worker, or none (no "
+                        "authentication, as for a sim and a brain started by hand)",
+            read_only=True))
+        node.declare_parameter(AUTH_PARAMETER, "", ParameterDescriptor(
+            description="counter:MAC of a settings change, written by the manager that "
+                        "started this worker (ignored without a secret)"))
+        node.declare_parameter("report_period_s", 5.0, ParameterDescriptor(
+            description="log rejected messages as one summary at most this often", read_only=True))
+        self.node, self.role = node, role
+        self.secret = auth.load_secret(node.get_parameter("secret_file").value)
+        self.instance = secrets.token_hex(8)   # fresh per process: acks name who applied
+        self.applied_counter = 0
+        self.rejects: Counter = Counter()       # totals since start-up, per reason
+        self._reported: Counter = Counter()
+        self._pub = None
+
+    def start(self) -> None:
+        """Publish the ready signal, and report rejects from now on."""
+        self._pub = publisher(self.node, "status")
+        period = float(self.node.get_parameter("report_period_s").value)
+        self.node.create_timer(period, self.report)
+        self.publish_status()
+        if self.secret is None:
+            self.node.get_logger().info(
+                "no secret: lockstep messages and settings are not authenticated")
+
+    def authorize(self, params) -> SetParametersResult:
+        """Refuse a set that the manager holding this worker's secret did not sign."""
+        why, _counter = authorize_parameters(params, self.secret, self.instance,
+                                             self.applied_counter)
+        return SetParametersResult(successful=not why, reason=why)
+
+    def applied(self, params) -> None:
+        """Record an authorized change and acknowledge it on the status topic."""
+        _why, counter = authorize_parameters(params, None, self.instance, 0)
+        if counter is not None:
+            self.applied_counter = max(self.applied_counter, counter)
+            self.publish_status()
+
+    def reject(self, reason: str) -> None:
+        self.rejects[reason] += 1
+
+    def report(self) -> None:
+        """Log (one line) and publish the reject counts if they changed since the last report."""
+        if self.rejects == self._reported:
+            return
+        new = self.rejects - self._reported
+        self._reported = Counter(self.rejects)
+        self.node.get_logger().warning(
+            "rejected messages since the last report: "
+            + ", ".join(f"{reason} {count}" for reason, count in sorted(new.items())))
+        self.publish_status()
+
+    def publish_status(self) -> None:
+        values = {"instance": self.instance, "pid": os.getpid(),
+                  "applied": self.applied_counter,
+                  **{f"rejected.{k}": v for k, v in sorted(self.rejects.items())}}
+        self._pub.publish(worker_status(self.role, values, self.secret))

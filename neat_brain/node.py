@@ -23,7 +23,19 @@ lockstep tag, so the sim can match the answer to the step it asked about.
   validated first, with no effect on the node (the on-set callback), and the
   genome is installed only once the set has succeeded (the post-set
   callback); a broken genome is refused with the reason and the previous
-  genome stays in charge.
+  genome stays in charge.  Setting the genome it already runs (the same
+  ``genome_json``) changes nothing, so a manager may re-send a load.
+* With a secret (the manager's, for a spawned worker, or ``secret_file``;
+  :mod:`msg_config.auth`) only observations with a valid MAC are taken, and
+  only in order: step 0 of an episode newer than any seen from that sim, then
+  each next step (a repeat is answered from the cache), so recorded messages
+  replayed cannot poison the network's state; answers carry a MAC; genome
+  changes are taken only from the manager that holds the secret.  Without
+  one, everything is as above and unauthenticated.
+* Messages not taken are counted per reason (``no_genome``, ``rejected_mac``,
+  ``wrong_length``, ``malformed``, ``out_of_order``) and reported as one log
+  line and a status message at most every ``report_period_s``: never one log
+  call per message.
 """
 
 from __future__ import annotations
@@ -35,7 +47,9 @@ import numpy as np
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 
+from msg_config import auth
 from msg_config import ros as ros_contract
+from msg_config.interface import REALTIME_TAG_PREFIX
 from neat_brain.controller import BrainController
 from neat_brain.genome import GenomeFormatError, genome_from_dict, load_genome, parse_json
 
@@ -90,11 +104,16 @@ class BrainNode(Node):
                         "at run time loads it"))
         self.declare_parameter("genome_json", "", ParameterDescriptor(
             description="a genome as JSON text (used by the evolution manager); takes precedence"))
+        self.guard = ros_contract.WorkerAuth(self, "brain")  # declares: before the set callbacks
 
         self.controller = None
         self.genome_key = None
         self.current_episode = None
         self.last_answer = None  # (tag, targets message)
+        self.last_step = None    # step of the last observation taken
+        self.episode_counters: dict[str, int] = {}  # sim nonce -> newest episode number seen
+        self.loaded_json = ""    # genome_json of the genome in charge (a re-send changes nothing)
+        self.told_no_genome = False
         self.genome_file = ""
         self.told_mismatch = False  # the wrong-length error is said once per genome
         initial = genome_request([self.get_parameter("genome_json"),
@@ -109,6 +128,7 @@ class BrainNode(Node):
 
         self.pub_targets = ros_contract.publisher(self, "target_angles")
         ros_contract.subscription(self, "foot_contacts", self._on_inputs)
+        self.guard.start()
 
     # ------------------------------------------------------------------ genomes
 
@@ -123,8 +143,11 @@ class BrainNode(Node):
 
     def _validate_parameters(self, params) -> SetParametersResult:
         """Accept or refuse a set (on-set callback): no change to the node's state."""
+        authorized = self.guard.authorize(params)
+        if not authorized.successful:
+            return authorized
         request = genome_request(params)
-        if request is not None:
+        if request is not None and not self._is_loaded(request):
             try:
                 load_controller(**request)
             except LOAD_ERRORS as exc:
@@ -135,42 +158,79 @@ class BrainNode(Node):
     def _apply_parameters(self, params) -> None:
         """Install the genome of a set that succeeded (post-set callback)."""
         request = genome_request(params)
-        if request is None:
-            return
-        try:
-            self._install(load_controller(**request),
-                          "" if request["genome_json"] else request["genome_file"])
-        except LOAD_ERRORS as exc:  # genome_file changed on disk since it was validated
-            self.get_logger().error(f"not loaded: {exc}; keeping genome {self.genome_key}")
+        if request is not None and not self._is_loaded(request):
+            try:
+                self._install(load_controller(**request),
+                              "" if request["genome_json"] else request["genome_file"])
+                self.loaded_json = request["genome_json"]
+            except LOAD_ERRORS as exc:  # genome_file changed on disk since it was validated
+                self.get_logger().error(f"not loaded: {exc}; keeping genome {self.genome_key}")
+        self.guard.applied(params)  # the ack, once the genome is in charge
+
+    def _is_loaded(self, request: dict) -> bool:
+        return bool(request["genome_json"]) and request["genome_json"] == self.loaded_json
 
     # -------------------------------------------------------------------- steps
 
     def _on_inputs(self, msg) -> None:
+        reason = self._take(msg)
+        if reason:  # counted, never logged one by one: a flood must cost no log calls
+            self.guard.reject(reason)
+
+    def _take(self, msg) -> str:
+        """Answer one observation; return why it was not taken ('' if it was)."""
         if self.controller is None:
-            self.get_logger().warning("no genome loaded yet; set genome_file or genome_json",
-                                      throttle_duration_sec=5.0)
-            return
-        tag_label = msg.layout.dim[0].label if msg.layout.dim else ""
-        if self.last_answer is not None and tag_label and tag_label == self.last_answer[0]:
+            if not self.told_no_genome:
+                self.told_no_genome = True
+                self.get_logger().warning("no genome loaded yet; set genome_file or genome_json")
+            return "no_genome"
+        secret = self.guard.secret
+        if not ros_contract.array_mac_ok(msg, secret, auth.OBSERVATION):
+            return "rejected_mac"
+        label = msg.layout.dim[0].label if msg.layout.dim else ""
+        if self.last_answer is not None and label and label == self.last_answer[0]:
             self.pub_targets.publish(self.last_answer[1])  # a re-sent observation
-            return
+            return ""
         if len(msg.data) != self.controller.genome.num_inputs:
             self._wrong_length(len(msg.data))
-            return
-        problem = ros_contract.check_array(msg, self.controller.genome.num_inputs)
-        if problem:
-            self.get_logger().warning(f"ignoring malformed foot_contacts: {problem}",
-                                      throttle_duration_sec=2.0)
-            return
+            return "wrong_length"
+        if ros_contract.check_array(msg, self.controller.genome.num_inputs):
+            return "malformed"
         tag = ros_contract.array_step(msg)
+        if secret is not None and not self._in_sequence(label, tag):
+            return "out_of_order"
         episode = tag[0] if tag else None
         if episode != self.current_episode or (tag and tag[1] == 0):
             self.controller.reset()
             self.current_episode = episode
+        self.last_step = tag[1] if tag else None
         targets = self.controller(np.asarray(msg.data, dtype=np.float64))
-        answer = ros_contract.tagged_array(targets, tag_label)
-        self.last_answer = (tag_label, answer)
+        answer = ros_contract.signed_array(targets, label, secret, auth.TARGETS)
+        self.last_answer = (label, answer)
         self.pub_targets.publish(answer)
+        return ""
+
+    def _in_sequence(self, label: str, tag) -> bool:
+        """Whether an authenticated observation continues the episode (replays do not)."""
+        if tag is None:
+            return False
+        episode, step = tag
+        if step == 0:
+            return self._is_new_episode(episode)
+        if episode != self.current_episode or self.last_step is None:
+            return False
+        if label.startswith(REALTIME_TAG_PREFIX):  # free-running: a step may be missed
+            return step > self.last_step
+        return step == self.last_step + 1
+
+    def _is_new_episode(self, episode: str) -> bool:
+        nonce, _sep, number = episode.rpartition("-")  # the sim's "<nonce>-<counter>"
+        if not number.isdigit():
+            return episode != self.current_episode
+        if int(number) <= self.episode_counters.get(nonce, -1):
+            return False
+        self.episode_counters[nonce] = int(number)
+        return True
 
     def _wrong_length(self, got: int) -> None:
         if not self.told_mismatch:

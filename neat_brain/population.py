@@ -221,10 +221,13 @@ class Population:
         best = max(self.genomes, key=lambda g: g.fitness)
         species = self.species_set.species.values()
         reasons: dict[str, int] = {}
+        counters: dict[str, int] = {}   # an evaluator's per-result counts, summed
         for result in results:
             reason = result.info.get("reason")
             if reason is not None:
                 reasons[str(reason)] = reasons.get(str(reason), 0) + 1
+            for name, value in (result.info.get("counters") or {}).items():
+                counters[str(name)] = counters.get(str(name), 0) + int(value)
         count = len(self.genomes)
         return {"generation": self.generation, **fitness_summary(fitness),
                 "num_species": len(self.species_set.species),
@@ -238,7 +241,7 @@ class Population:
                 "mean_hidden_nodes": sum(g.num_hidden() for g in self.genomes) / count,
                 "mean_enabled_connections": sum(g.num_enabled() for g in self.genomes) / count,
                 "compatibility_threshold": self.species_set.threshold,
-                "termination_reasons": reasons}
+                "termination_reasons": reasons, "counters": counters}
 
     # ---------------------------------------------------------------- stages
     @classmethod

@@ -22,8 +22,9 @@ STATS_KEYS = ("generation", "best_fitness", "mean_fitness", "std_fitness", "medi
               "num_species", "species_sizes", "species_best", "evaluations",
               "total_evaluations", "wall_time", "eval_time", "evolve_time", "best_key",
               "best_hidden_nodes", "best_enabled_connections", "mean_hidden_nodes",
-              "mean_enabled_connections", "compatibility_threshold", "termination_reasons")
-MAPPING_KEYS = ("species_sizes", "species_best", "termination_reasons")
+              "mean_enabled_connections", "compatibility_threshold", "termination_reasons",
+              "counters")
+MAPPING_KEYS = ("species_sizes", "species_best", "termination_reasons", "counters")
 SCALAR_KEYS = tuple(k for k in STATS_KEYS if k not in MAPPING_KEYS)
 TIME_KEYS = ("wall_time", "eval_time", "evolve_time")
 

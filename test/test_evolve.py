@@ -142,7 +142,7 @@ def test_external_workers_started_elsewhere_on_the_domain(graph_run, tmp_path, m
     from evolution_manager.workers import WorkerPair, stop_all
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_for(11)))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    pairs = [WorkerPair("/ext0"), WorkerPair("/ext1")]
+    pairs = [WorkerPair("/ext0", authenticated=False), WorkerPair("/ext1", authenticated=False)]
     try:
         for pair in pairs:
             pair.start()

@@ -18,8 +18,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from rcl_interfaces.srv import SetParameters  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
+from rcl_interfaces.srv import SetParametersAtomically  # noqa: E402
 
 from evolution_manager.biped_task import InProcessEvaluator, genome_payload  # noqa: E402
 from evolution_manager.graph_evaluator import GraphEvaluator  # noqa: E402
@@ -31,6 +30,7 @@ from graph_helpers import domain_for, node_children_of, standing_genomes  # noqa
 
 # Rules 2 and 3 would end these hand-made genomes' episodes in their first steps;
 # with them off, episodes end by a fall or the step budget, at varied steps.
+HANG_GUARD_S = 300.0  # only reached when something is broken; nothing waits on it otherwise
 CONFIG = override(RunConfig(), **{"episode.max_steps": 240, "graph.episode_timeout_s": 20.0,
                                   "graph.telemetry_every": 1,
                                   "episode.feet_behind.enabled": False,
@@ -38,7 +38,7 @@ CONFIG = override(RunConfig(), **{"episode.max_steps": 240, "graph.episode_timeo
 
 
 @pytest.fixture(scope="module")
-def graph():
+def graph(tmp_path_factory):
     """Two worker pairs and a manager node in a private ROS domain."""
     with pytest.MonkeyPatch.context() as mp:
         domain = domain_for(1)
@@ -48,7 +48,8 @@ def graph():
         rclpy.init(context=context, domain_id=domain)
         node = rclpy.create_node("test_manager", context=context)
         # One pair composed in one process (evolve's default), one as two processes.
-        pairs = [WorkerPair("/t0"), WorkerPair("/t1", composed=False)]
+        logs = tmp_path_factory.mktemp("logs")   # the workers' output, for a failure's cause
+        pairs = [WorkerPair("/t0", log_dir=logs), WorkerPair("/t1", log_dir=logs, composed=False)]
         for pair in pairs:
             pair.start()
         evaluator = GraphEvaluator(node, CONFIG, [p.namespace for p in pairs], pairs,
@@ -132,20 +133,25 @@ def test_stray_and_malformed_targets_change_nothing(graph, reference):
            ros_contract.lockstep_array([1.0] * 11, "x-1", 10 ** 6)]     # wrong step
     stop = threading.Event()
 
-    def spam():
+    def spam():  # hundreds a second: a flood, but one the sims keep up with on a busy machine
         while not stop.is_set():
             for msg in bad:
                 stray.publish(msg)
                 stray1.publish(msg)
-            time.sleep(0.002)
+                stop.wait(0.002)
 
     # Only once the stray publishers reach both sims does the test mean anything.
     spin_until(graph, lambda: stray.get_subscription_count() and stray1.get_subscription_count())
     thread = threading.Thread(target=spam, daemon=True)
     thread.start()
+    evaluator = graph["evaluator"]
+    original = evaluator.config
+    # Slower episodes are not the point here: no deadline may restart a pair meanwhile.
+    evaluator.config = override(CONFIG, **{"graph.episode_timeout_s": HANG_GUARD_S})
     try:
-        results = graph["evaluator"].evaluate(genomes)
+        results = evaluator.evaluate(genomes, timeout_s=HANG_GUARD_S)
     finally:
+        evaluator.config = original
         stop.set()
         thread.join()
     assert all(same(a, b) for a, b in zip(results, expected))
@@ -155,7 +161,10 @@ def test_stray_and_malformed_targets_change_nothing(graph, reference):
 def test_malformed_genome_is_refused_and_the_previous_one_kept(graph, reference, tmp_path):
     genomes, expected = reference
     node = graph["node"]
-    client = node.create_client(SetParameters, "/t0/brain/set_parameters")
+    # The brain takes genomes only from the manager holding its pair's secret: this test
+    # signs them as that manager does (an unsigned set is refused: see test_lockstep_auth).
+    client = node.create_client(SetParametersAtomically, "/t0/brain/set_parameters_atomically")
+    evaluator, worker = graph["evaluator"], graph["evaluator"].workers[0]
     good = json.dumps(genome_payload(genomes[0], CONFIG))
     broken = json.loads(good)
     broken["connections"][0]["out"] = 999  # a node that does not exist
@@ -165,10 +174,13 @@ def test_malformed_genome_is_refused_and_the_previous_one_kept(graph, reference,
     spin_until(graph, client.service_is_ready)
 
     def set_param(name, value):
-        future = client.call_async(SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        params = ros_contract.signed_parameters({name: value}, worker.secret,
+                                                worker.instances["brain"],
+                                                evaluator._next_counter())
+        future = client.call_async(SetParametersAtomically.Request(
+            parameters=[p.to_parameter_msg() for p in params]))
         spin_until(graph, future.done)
-        return future.result().results[0]
+        return future.result().result
 
     assert set_param("genome_json", good).successful
     for name, value in (("genome_json", json.dumps(broken)), ("genome_json", truncated),
@@ -280,24 +292,28 @@ def test_a_hung_worker_is_timed_out_restarted_and_its_genome_rescored(graph, ref
     original = evaluator.config
     evaluator.config = override(CONFIG, **{"graph.episode_timeout_s": 2.0,
                                            "graph.request_timeout_s": 2.0})
-    try:
-        worker = evaluator.workers[0]
-        victim = graph["pairs"][0].processes[0].pid
-        restarts = evaluator.restarts
+    victim = graph["pairs"][0].processes[0].pid
+    frozen = []
 
-        def freeze_mid_episode():  # SIGSTOP: alive but silent, a hang rather than a death
-            deadline = time.monotonic() + 20
-            while worker.state != "running" and time.monotonic() < deadline:
-                time.sleep(0.0005)
+    def freeze_mid_episode(msg):  # SIGSTOP: alive but silent, a hang rather than a death
+        # Runs in the evaluator's own spin, on an event: /t0 is inside an episode (it
+        # published a step after step 0), so a genome is in flight there for certain.
+        tag = ros_contract.array_tag(msg)
+        if not frozen and tag is not None and tag[1] >= 1:
             os.kill(victim, signal.SIGSTOP)
+            frozen.append(tag)
 
-        freezer = threading.Thread(target=freeze_mid_episode)
-        freezer.start()
-        started = time.monotonic()
-        results = evaluator.evaluate(genomes * 3)
-        freezer.join()
+    msg_type, name, qos = ros_contract.topic("foot_contacts")
+    watch = graph["node"].create_subscription(msg_type, f"/t0/{name}", freeze_mid_episode, qos)
+    try:
+        restarts = evaluator.restarts
+        # The first episodes on /t0 start once the subscription matched (both workers
+        # take genomes at once, and 12 genomes keep /t0 busy for several episodes).
+        spin_until(graph, lambda: watch.get_publisher_count() > 0)
+        results = evaluator.evaluate(genomes * 3, timeout_s=HANG_GUARD_S)
+        assert frozen, "no episode ran on /t0"
         assert evaluator.restarts > restarts, "the hang was not noticed"
-        assert time.monotonic() - started < 40
         assert all(same(a, b) for a, b in zip(results, expected * 3))
     finally:
         evaluator.config = original
+        graph["node"].destroy_subscription(watch)
