@@ -23,6 +23,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
@@ -33,6 +34,8 @@
   <exec_depend>python3-pil</exec_depend>
   <!-- rosdep installs this key with pip (`pip install pybullet`) -->
   <exec_depend>python3-pybullet-pip</exec_depend>
+  <!-- and this one too (`pip install rosbags`): deploy writes its rosbag2 files with it -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

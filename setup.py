@@ -68,7 +68,8 @@ setup(
         "neat_brain": ["champions/*.json", "champions/*.yaml", "*.yaml"],
     },
     data_files=ros_data_files(),
-    install_requires=["numpy", "pyyaml", "pybullet", "matplotlib", "pillow"],
+    # rosbags: `deploy --bag` writes rosbag2 files with it (no ROS needed)
+    install_requires=["numpy", "pyyaml", "pybullet", "matplotlib", "pillow", "rosbags"],
     extras_require={
         # rclpy and common_interfaces come from a ROS 2 Jazzy install under colcon;
         # in a plain venv they come from these PyPI wheels.

@@ -2,12 +2,24 @@
 
     make deploy                                   # the best champion shipped in the repo
     python -m evolution_manager.deploy --genome runs/<run>/champion.json
+    python -m evolution_manager.deploy --bag runs/deploy/bag   # and record it (rosbag2, MCAP)
 
 Starts a real sim node and a real brain node (the same processes as `ros2 run
 biped_sim sim` and `ros2 run neat_brain brain --ros-args -p genome_file:=...`)
 in lockstep, with the sim settings the genome was evolved under (stored in the
 champion file), runs one episode, prints the distance next to the score
 recorded in the genome file, and renders walk.png / walk.gif.
+
+With ``--bag DIR`` it records the episode's topics (foot contacts, targets,
+the episode summary and the skeleton markers) as a rosbag2 in MCAP storage,
+written with the ``rosbags`` package (no ROS install needed), which ``ros2 bag
+play`` and Foxglove open.  Each message is stamped with the episode's sim time
+(from the start of the recording), so the bag plays at the speed the biped
+moves, not at the speed lockstep computed it.
+
+Ordinary failures (a missing or broken genome file, an output folder that
+cannot be written, a sim/brain pair that does not answer) print one line and
+exit non-zero: 2 for what the command line names, 1 for what happened running.
 """
 
 from __future__ import annotations
@@ -23,10 +35,22 @@ from evolution_manager.biped_task import render_walk, score_summary
 from evolution_manager.run_config import run_config_from_dict
 from evolution_manager.workers import (WorkerPair, genome_sim_parameters, node_command,
                                        write_params_file, write_sim_params)
+from msg_config.interface import QOS_PROFILES, TOPICS
 from neat_brain.controller import OutputMap
 from neat_brain.genome import load_genome
 
 SHIPPED_CHAMPIONS = Path(__file__).resolve().parent.parent / "neat_brain" / "champions"
+BAG_TOPICS = ("foot_contacts", "target_angles", "episode")   # and "markers" when they are on
+BAG_VERSION = 9        # rosbag2 metadata version that Jazzy writes
+# Deep enough for any backlog: the DDS reader queues what arrives while this
+# process's Python is busy, so a slow recorder loses nothing.
+RECORDER_DEPTH = 10000
+ROSBAGS_MISSING = ("--bag needs the rosbags package (it writes rosbag2 files without ROS): "
+                   "pip install rosbags")
+
+
+class DeployError(Exception):
+    """An ordinary failure: one line for the user, no traceback."""
 
 
 def default_genome() -> Path:
@@ -62,33 +86,37 @@ def recorded_settings(genome):
 
 
 def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: float = 600.0,
-                      max_steps: int | None = None) -> dict:
-    """One lockstep episode on a fresh sim/brain pair; returns the sim's episode summary."""
+                      max_steps: int | None = None, bag: Path | None = None,
+                      markers_hz: float = 0.0, start_timeout_s: float = 60.0) -> tuple:
+    """One lockstep episode on a fresh sim/brain pair: (the sim's summary, bag counts).
+
+    With ``bag`` the episode's topics are recorded there (counts: topic -> messages
+    written; empty without a bag); ``markers_hz`` > 0 has the sim publish markers.
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from msg_config import ros as ros_contract
 
     genome = deployable(genome_path)
     params = sim_settings_parameters(genome)
     if max_steps is not None:
         params["episode.max_steps"] = max_steps
+    if markers_hz > 0:
+        params.update({"markers.rate_hz": float(markers_hz), "markers.in_lockstep": True})
+    keys = () if bag is None else BAG_TOPICS + (("markers",) if markers_hz > 0 else ())
     with tempfile.TemporaryDirectory() as tmp:
-        params_file = write_params_file(Path(tmp) / "sim.yaml", params)
-        pair = WorkerPair(namespace)
-        pair.processes = [
-            pair._spawn(node_command("biped_sim.node", namespace,
-                                     {"mode": "lockstep", "autostart": False},
-                                     ["--params-file", str(params_file)]), "sim"),
-            pair._spawn(node_command("neat_brain.node", namespace,
-                                     {"genome_file": str(Path(genome_path).resolve())}), "brain"),
-        ]
+        pair = _start_pair(namespace, genome_path, write_params_file(Path(tmp) / "sim.yaml",
+                                                                     params), Path(tmp))
         if not rclpy.ok():
             rclpy.init(args=None)
         node = rclpy.create_node("deploy")
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            return _one_episode(node, executor, namespace, ros_contract, timeout_s, pair)
+            recorder = EpisodeRecorder(node, namespace, keys,
+                                       recorded_settings(genome).sim.control_hz)
+            summary = _one_episode(node, executor, namespace, (timeout_s, start_timeout_s),
+                                   pair, recorder)
+            return summary, (recorder.write(bag) if bag is not None else {})
         finally:
             pair.stop()
             executor.shutdown()
@@ -96,7 +124,21 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
             rclpy.shutdown()
 
 
-def _one_episode(node, executor, namespace, ros_contract, timeout_s, pair) -> dict:
+def _start_pair(namespace: str, genome_path: Path, params_file: Path, log_dir: Path):
+    pair = WorkerPair(namespace, log_dir=log_dir)   # logs: why a node died, if one does
+    pair.processes = [
+        pair._spawn(node_command("biped_sim.node", namespace,
+                                 {"mode": "lockstep", "autostart": False},
+                                 ["--params-file", str(params_file)]), "sim"),
+        pair._spawn(node_command("neat_brain.node", namespace,
+                                 {"genome_file": str(Path(genome_path).resolve())}), "brain"),
+    ]
+    return pair
+
+
+def _one_episode(node, executor, namespace, timeouts, pair, recorder) -> dict:
+    from msg_config import ros as ros_contract
+    timeout_s, start_timeout_s = timeouts
     srv_type, srv_name = ros_contract.service("reset")
     reset = node.create_client(srv_type, f"{namespace}/{srv_name}")
     summaries: dict = {}
@@ -107,29 +149,146 @@ def _one_episode(node, executor, namespace, ros_contract, timeout_s, pair) -> di
         summaries.setdefault(str(summary.get("episode_id")), summary)
 
     node.create_subscription(msg_type, f"{namespace}/{topic_name}", keep, qos)
-    inputs_type, inputs_name, inputs_qos = ros_contract.topic("target_angles")
-    deadline = time.monotonic() + 60
-    while not reset.service_is_ready() or node.count_publishers(f"{namespace}/{inputs_name}") == 0:
-        if time.monotonic() > deadline or not pair.alive():
-            raise RuntimeError("the sim/brain pair did not come up (see its log above)")
-        executor.spin_once(timeout_sec=0.1)
+    inputs_name = ros_contract.topic("target_angles")[1]
+
+    def up() -> bool:
+        return (reset.service_is_ready() and recorder.ready()
+                and node.count_publishers(f"{namespace}/{inputs_name}") > 0)
+
+    discovery = ", ".join(f"{name}={os.environ.get(name, '(unset)')}"
+                          for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"))
+    _spin_until(executor, up, start_timeout_s, pair,
+                f"the sim/brain pair did not answer within {start_timeout_s:g} s "
+                f"(--start-timeout; no {namespace}/{srv_name} service seen with {discovery})")
+    recorder.start()
     future = reset.call_async(srv_type.Request())
-    executor.spin_until_future_complete(future, timeout_sec=30)
+    _spin_until(executor, future.done, start_timeout_s, pair,
+                f"the sim did not answer {namespace}/{srv_name} within {start_timeout_s:g} s")
     episode_id = future.result().message
-    deadline = time.monotonic() + timeout_s
-    while episode_id not in summaries:
-        if time.monotonic() > deadline:
-            raise TimeoutError("the episode did not finish in time")
-        executor.spin_once(timeout_sec=0.1)
+    _spin_until(executor, lambda: episode_id in summaries, timeout_s, pair,
+                f"the episode did not finish within {timeout_s:g} s (--timeout)")
     return summaries[episode_id]
 
+
+def _spin_until(executor, predicate, timeout_s: float, pair, why: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if not pair.alive():
+            raise DeployError(f"a node of the sim/brain pair exited: {_last_words(pair)}")
+        if time.monotonic() > deadline:
+            raise DeployError(why)
+        executor.spin_once(timeout_sec=0.1)
+
+
+def _last_words(pair) -> str:
+    """Give the last line each exited node wrote to its log (how it died)."""
+    words = []
+    for process, role in zip(pair.processes, ("sim", "brain")):
+        if process.poll() is None:
+            continue
+        log = pair.log_dir / f"{pair.namespace.strip('/').replace('/', '_')}-{role}.log"
+        lines = log.read_text(errors="replace").strip().splitlines() if log.exists() else []
+        words.append(f"{role} (exit {process.returncode}): {lines[-1] if lines else 'no output'}")
+    return "; ".join(words)
+
+
+# ------------------------------------------------------------------------- the bag
+
+class EpisodeRecorder:
+    """Every message of an episode's topics, each with the episode's sim time (ns).
+
+    Typed subscriptions, serialized (CDR, exactly what DDS carried) when written:
+    the sim time comes from the message (its step tag, stamp or summary).
+    """
+
+    def __init__(self, node, namespace: str, keys: tuple, control_hz: float):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from msg_config import ros as ros_contract
+        self.control_hz = control_hz
+        self.topics: dict[str, tuple[str, str]] = {}     # key -> (full name, type)
+        self.messages: list[tuple[int, int, str, object]] = []   # (sim ns, order, key, msg)
+        self.recording = False
+        self._subscriptions = []
+        for key in keys:
+            msg_type, name, _qos = ros_contract.topic(key)
+            self.topics[key] = (f"{namespace}/{name}", TOPICS[key].type)
+            deep = QoSProfile(depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+            self._subscriptions.append(node.create_subscription(
+                msg_type, self.topics[key][0], lambda msg, key=key: self._keep(key, msg), deep))
+
+    def ready(self) -> bool:
+        """Every recorded topic's publisher is matched (nothing of the episode is missed)."""
+        return all(sub.get_publisher_count() > 0 for sub in self._subscriptions)
+
+    def start(self) -> None:
+        self.recording = True
+
+    def _keep(self, key: str, msg) -> None:
+        if self.recording:
+            self.messages.append((self._sim_ns(key, msg), len(self.messages), key, msg))
+
+    def _sim_ns(self, key: str, msg) -> int:
+        from msg_config import ros as ros_contract
+        if key == "episode":
+            return round(float(ros_contract.parse_episode_status(msg).get("sim_time", 0.0)) * 1e9)
+        if key == "markers":
+            stamp = msg.markers[0].header.stamp if msg.markers else None
+            return stamp.sec * 1_000_000_000 + stamp.nanosec if stamp else 0
+        tag = ros_contract.array_step(msg)   # the step it observes or answers
+        return round(tag[1] / self.control_hz * 1e9) if tag else 0
+
+    def counts(self) -> dict[str, int]:
+        """Messages kept per topic name."""
+        out = {name: 0 for name, _type in self.topics.values()}
+        for _ns, _order, key, _msg in self.messages:
+            out[self.topics[key][0]] += 1
+        return out
+
+    def write(self, path: Path) -> dict[str, int]:
+        """Write the rosbag2 (MCAP storage) at ``path``; return messages written per topic."""
+        from rosbags.rosbag2 import WriterError
+        try:
+            self._write(path)
+        except WriterError as exc:
+            raise DeployError(f"cannot write the bag {path}: {exc}") from None
+        return self.counts()
+
+    def _write(self, path: Path) -> None:
+        from rclpy.serialization import serialize_message
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+        typestore = get_typestore(Stores.ROS2_JAZZY)   # the definitions written into the bag
+        start_ns = time.time_ns()
+        with Writer(path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP) as writer:
+            connections = {key: writer.add_connection(name, msgtype, typestore=typestore,
+                                                      offered_qos_profiles=[bag_qos(key)])
+                           for key, (name, msgtype) in self.topics.items()}
+            for sim_ns, _order, key, msg in sorted(self.messages, key=lambda m: m[:2]):
+                writer.write(connections[key], start_ns + sim_ns, serialize_message(msg))
+
+
+def bag_qos(key: str):
+    """Give the QoS the nodes offer on a topic, as rosbag2 metadata (for `ros2 bag play`)."""
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                    QosReliability, QosTime)
+    spec = QOS_PROFILES[TOPICS[key].qos]
+    infinite = QosTime(9223372036, 854775807)   # how rosbag2 writes "no deadline"
+    return Qos(QosHistory.KEEP_LAST, spec.depth,
+               QosReliability.RELIABLE if spec.reliability == "reliable"
+               else QosReliability.BEST_EFFORT,
+               QosDurability.TRANSIENT_LOCAL if spec.durability == "transient_local"
+               else QosDurability.VOLATILE,
+               infinite, infinite, QosLiveliness.AUTOMATIC, infinite, False)
+
+
+# -------------------------------------------------------------------- the command
 
 def render(genome_path: Path, out_dir: Path, max_steps: int) -> dict:
     genome = deployable(genome_path)
     return render_walk(genome, recorded_settings(genome), out_dir, max_steps)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deploy", description=__doc__.split("\n\n")[0])
     parser.add_argument("--genome", type=Path, help="champion JSON (default: the shipped walker)")
     parser.add_argument("--out", type=Path, default=Path("runs/deploy"),
@@ -137,22 +296,96 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-steps", type=int, help="cap the episode (default: as evolved)")
     parser.add_argument("--render-steps", type=int, default=1200, help="steps rendered to the GIF")
     parser.add_argument("--no-render", action="store_true")
+    parser.add_argument("--bag", type=Path, metavar="DIR",
+                        help="record the episode's topics as a rosbag2 (MCAP) in DIR (a new "
+                             "folder; needs the rosbags package)")
+    parser.add_argument("--markers-hz", type=float, default=30.0, metavar="HZ",
+                        help="with --bag: the skeleton markers' rate in sim time (default 30; "
+                             "0: no markers)")
+    parser.add_argument("--start-timeout", type=float, default=60.0, metavar="S",
+                        help="give up if the sim/brain pair does not answer within S seconds")
+    parser.add_argument("--timeout", type=float, default=600.0, metavar="S",
+                        help="give up if the episode has not ended within S seconds")
     parser.add_argument("--write-params", action="store_true",
                         help="only write <genome>.params.yaml beside the genome (its sim "
                              "settings, for `ros2 run biped_sim sim --ros-args --params-file`)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
-    if args.write_params:
-        print(f"[deploy] wrote {write_sim_params(args.genome or default_genome())}")
-        return 0
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    genome_path = args.genome or default_genome()
+    if not 0.0 <= args.markers_hz <= 1000.0:   # the sim's markers.rate_hz range
+        parser.error(f"--markers-hz must be in [0, 1000], got {args.markers_hz:g}")
+    if min(args.start_timeout, args.timeout) <= 0:
+        parser.error("--start-timeout and --timeout must be > 0")
     try:
+        genome_path = args.genome or default_genome()
+        if args.write_params:
+            print(f"[deploy] wrote {write_sim_params(genome_path)}")
+            return 0
         genome = deployable(genome_path)
-    except ValueError as exc:  # GenomeFormatError, MissingOutputMap
+        recorded_settings(genome)   # settings a sim would refuse: say so before starting one
+        check_outputs(args)
+    except (ValueError, OSError) as exc:   # GenomeFormatError, MissingOutputMap, ConfigError
         parser.exit(2, f"deploy: {exc}\n")
+    try:
+        deploy(args, genome_path, genome)
+    except (DeployError, OSError) as exc:
+        print(f"deploy: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+def check_outputs(args) -> None:
+    """Refuse, before any episode runs, outputs that cannot be written (OSError)."""
+    if not args.no_render:
+        writable_folder(args.out)
+    if args.bag is not None:
+        try:
+            import rosbags.rosbag2  # noqa: F401  (optional: only --bag needs it)
+        except ImportError:
+            raise OSError(ROSBAGS_MISSING) from None
+        if args.bag.exists():
+            raise OSError(f"--bag {args.bag} already exists (a bag goes into a new folder)")
+        writable_folder(args.bag.parent)
+
+
+def writable_folder(folder: Path) -> None:
+    """Create ``folder`` if needed and check a file can be written in it."""
+    blocker = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    if blocker is not None and not blocker.is_dir():
+        raise OSError(f"cannot write to {folder}: {blocker} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise OSError(f"cannot write to {folder}: {exc.strerror or exc}") from None
+
+
+def deploy(args, genome_path: Path, genome) -> None:
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     print(f"[deploy] {genome_path}: genome {genome.key}, {genome.num_hidden()} hidden nodes, "
           f"{genome.num_enabled()} enabled connections")
-    summary = run_through_graph(genome_path, max_steps=args.max_steps)
+    summary, counts = run_through_graph(
+        genome_path, max_steps=args.max_steps, bag=args.bag,
+        markers_hz=args.markers_hz if args.bag is not None else 0.0,
+        timeout_s=args.timeout, start_timeout_s=args.start_timeout)
+    report(summary, genome, args.max_steps)
+    if args.bag is not None:
+        print(f"[deploy] wrote {args.bag} (rosbag2, MCAP): "
+              + ", ".join(f"{name} {count}" for name, count in counts.items()))
+    if not args.no_render:
+        steps = min(args.render_steps, int(summary["steps"]))
+        for path in render(genome_path, args.out, steps).values():
+            print(f"[deploy] wrote {path}")
+
+
+def report(summary: dict, genome, max_steps: int | None) -> None:
+    """Print the episode and its score beside what the genome file records."""
     config = recorded_settings(genome)
     score = score_summary(summary, config)
     print(f"[deploy] through the graph: distance {summary['fitness']:.4f} m "
@@ -160,7 +393,7 @@ def main(argv: list[str] | None = None) -> int:
           f"steps ({summary['sim_time']:.1f} s), ended by {summary['reason']}; "
           f"{summary['gait_steps']} alternating steps of {summary['mean_step_length']:.3f} m")
     recorded = genome.fitness
-    if recorded is not None and args.max_steps is None:
+    if recorded is not None and max_steps is None:
         same = "identical" if score == float(recorded) else "DIFFERENT"
         print(f"[deploy] fitness ({config.fitness.mode}) {score:.6f}; recorded in the genome "
               f"file: {recorded:.6f} ({same})")
@@ -168,12 +401,6 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(evolved, dict) and "fitness" in evolved:
             print(f"[deploy] when evolved it scored {evolved['fitness']:.6f}: "
                   f"{evolved.get('note', '')}")
-    if not args.no_render:
-        args.out.mkdir(parents=True, exist_ok=True)
-        steps = min(args.render_steps, int(summary["steps"]))
-        for path in render(genome_path, args.out, steps).values():
-            print(f"[deploy] wrote {path}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -117,10 +117,11 @@ ROS_MODULES = ("rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "sen
                "visualization_msgs", "ament_index_python", "launch", "launch_ros")
 ROSDEP_KEYS = {**{name: name for name in ROS_MODULES},
                "numpy": "python3-numpy", "yaml": "python3-yaml", "PIL": "python3-pil",
-               "matplotlib": "python3-matplotlib", "pybullet": "python3-pybullet-pip"}
+               "matplotlib": "python3-matplotlib", "pybullet": "python3-pybullet-pip",
+               "rosbags": "python3-rosbags-pip"}
 # ... and its PyPI distribution, for `pip install .` (the ROS ones come with the "ros" extra).
 PIP_NAMES = {"numpy": "numpy", "yaml": "pyyaml", "PIL": "pillow", "matplotlib": "matplotlib",
-             "pybullet": "pybullet"}
+             "pybullet": "pybullet", "rosbags": "rosbags"}
 
 
 def installed_sources():

@@ -286,3 +286,29 @@ def test_realtime_observations_carry_realtime_labels_and_the_brain_answers_each(
     finally:
         brain.destroy_node()
         sim.destroy_node()
+
+
+# ------------------------------------------------------------------------- --help
+
+@pytest.mark.parametrize("package, node", [("biped_sim", "sim"), ("neat_brain", "brain")])
+def test_a_nodes_help_names_it_as_ros2_run_does_and_starts_nothing(package, node, tmp_path):
+    """`ros2 run biped_sim sim --help` used to start the node (rclpy ignores --help).
+
+    The other executables are argparse commands: test_install.py runs their --help
+    installed.  The file run here is the one installed as lib/<package>/<node>.
+    """
+    import os
+    import subprocess
+
+    from graph_helpers import domain_for
+    env = dict(os.environ, PYTHONPATH=str(ROOT), ROS_DOMAIN_ID=str(domain_for(42)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="OFF",
+               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    for flag in ("--help", "-h"):
+        done = subprocess.run([str(ROOT / "scripts" / package / node), flag], env=env,
+                              cwd=tmp_path, capture_output=True, text=True, timeout=HANG_GUARD_S)
+        assert done.returncode == 0, done.stdout + done.stderr
+        assert done.stdout.startswith(f"usage: {node} [-h] [--ros-args "), done.stdout[:200]
+        assert f"ros2 run {package} {node} --ros-args" in done.stdout
+        assert "pybullet build time" not in done.stdout + done.stderr
+        assert not done.stderr, "no node started: nothing logged"

@@ -13,5 +13,6 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <export><build_type>ament_python</build_type></export>
 </package>

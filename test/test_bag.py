@@ -1,0 +1,197 @@
+"""`deploy --bag DIR`: an episode recorded as a rosbag2 (MCAP), and deploy's ordinary errors.
+
+The bag is read back with rosbags' own reader and checked against what the
+episode produced (every step's observation and answer, the summary, the
+markers at their rate) and against the in-process sim and brain (step 0's
+values).  The errors run the real command and look for one line, no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from graph_helpers import domain_for
+
+ROOT = Path(__file__).resolve().parents[1]
+CHAMPION = ROOT / "neat_brain" / "champions" / "walker.json"
+STEPS = 90
+MARKERS_HZ = 20.0   # at 60 Hz control: every 3 steps
+HANG_GUARD_S = 300  # only reached by a hung command; nothing waits on it otherwise
+
+
+def deploy(*args: str, domain_offset: int, discovery: str = "LOCALHOST",
+           python: str = "") -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(domain_offset)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE=discovery, PYTHONPATH=str(ROOT))
+    command = ([sys.executable, "-c", python, *args] if python
+               else [sys.executable, "-m", "evolution_manager.deploy", *args])
+    return subprocess.run(command, env=env, cwd=ROOT, capture_output=True, text=True,
+                          timeout=HANG_GUARD_S)
+
+
+# ------------------------------------------------------------------------- the bag
+
+rosbags = pytest.importorskip("rosbags")
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    """(bag folder, deploy's stdout): the champion's first STEPS steps, recorded."""
+    folder = tmp_path_factory.mktemp("bag") / "episode"
+    done = deploy("--genome", str(CHAMPION), "--max-steps", str(STEPS), "--no-render",
+                  "--bag", str(folder), "--markers-hz", str(MARKERS_HZ), domain_offset=70)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return folder, done.stdout
+
+
+def read_bag(folder: Path) -> tuple[dict, dict, dict]:
+    """({topic: [(time ns, message)]}, {topic: type}, {topic: type hash}) via rosbags."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    messages: dict[str, list] = {}
+    with Reader(folder) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        hashes = {c.topic: c.digest for c in reader.connections}
+        for connection, stamp, raw in reader.messages():
+            msg = typestore.deserialize_cdr(raw, connection.msgtype)
+            messages.setdefault(connection.topic, []).append((stamp, msg))
+    return messages, types, hashes
+
+
+def test_the_bag_is_a_jazzy_rosbag2_in_mcap_storage(bag):
+    import yaml
+    folder, _out = bag
+    info = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert (info["version"], info["storage_identifier"]) == (9, "mcap")
+    assert [f.name for f in folder.glob("*.mcap")] == info["relative_file_paths"]
+    assert (folder / info["relative_file_paths"][0]).read_bytes()[:5] == b"\x89MCAP"
+
+
+def test_the_bag_holds_every_message_of_the_episode(bag):
+    folder, out = bag
+    messages, types, _hashes = read_bag(folder)
+    ns = "/deploy/biped"
+    assert types == {f"{ns}/foot_contacts": "std_msgs/msg/Float64MultiArray",
+                     f"{ns}/target_angles": "std_msgs/msg/Float64MultiArray",
+                     f"{ns}/episode": "diagnostic_msgs/msg/DiagnosticStatus",
+                     f"{ns}/markers": "visualization_msgs/msg/MarkerArray"}
+    # What deploy says it wrote is what is in the bag.
+    said = dict(re.findall(r"(/\S+) (\d+)", out.split("(rosbag2, MCAP):")[1].splitlines()[0]))
+    assert {topic: int(n) for topic, n in said.items()} == {t: len(m) for t, m in messages.items()}
+    [(_stamp, status)] = messages[f"{ns}/episode"]
+    summary = {kv.key: kv.value for kv in status.values}
+    assert (status.message, summary["steps"]) == ("max_steps", str(STEPS))
+    episode = summary["episode_id"]
+    every_step = {f"lockstep:{episode}:{k}" for k in range(STEPS)}
+    for topic in ("foot_contacts", "target_angles"):   # re-sent steps may repeat, none is missing
+        labels = [msg.layout.dim[0].label for _t, msg in messages[f"{ns}/{topic}"]]
+        assert set(labels) == every_step, topic
+    steps = [round((msg.markers[0].header.stamp.sec + msg.markers[0].header.stamp.nanosec * 1e-9)
+                   * 60) for _t, msg in messages[f"{ns}/markers"]]
+    assert steps == list(range(0, STEPS + 1, 3))   # step 0 to the last, every 3 steps
+    assert all(len(msg.markers) == 12 for _t, msg in messages[f"{ns}/markers"])
+
+
+def test_the_bag_is_stamped_with_sim_time_and_holds_the_episodes_values(bag):
+    """Step 0's observation and answer equal the in-process sim's and brain's, bit for bit."""
+    from biped_sim.markers import body_boxes
+    from evolution_manager.biped_task import make_runner
+    from evolution_manager.deploy import recorded_settings
+    from neat_brain.controller import BrainController
+    from neat_brain.genome import load_genome
+    folder, _out = bag
+    messages, _types, _hashes = read_bag(folder)
+    ns = "/deploy/biped"
+    stamp0, observation = messages[f"{ns}/foot_contacts"][0]
+    answers = {msg.layout.dim[0].label: (t, msg) for t, msg in messages[f"{ns}/target_angles"]}
+    genome = load_genome(CHAMPION)
+    runner = make_runner(recorded_settings(genome))
+    try:
+        expected = runner.reset().inputs
+        boxes = body_boxes(runner.skeleton)
+    finally:
+        runner.close()
+    assert observation.layout.dim[0].label.endswith(":0")
+    assert list(observation.data) == list(expected)
+    controller = BrainController.from_genome(genome)
+    controller.reset()
+    assert list(answers[observation.layout.dim[0].label][1].data) == list(controller(expected))
+    label_30 = observation.layout.dim[0].label[:-1] + "30"
+    assert answers[label_30][0] - stamp0 == 500_000_000   # step 30 at 60 Hz: 0.5 s of sim time
+    _t, first_markers = messages[f"{ns}/markers"][0]
+    for marker, box in zip(first_markers.markers, boxes):
+        assert (marker.pose.position.x, marker.pose.position.y,
+                marker.pose.position.z) == box.position
+        assert (marker.scale.x, marker.scale.y, marker.scale.z) == box.size
+
+
+def test_the_bags_type_definitions_are_the_installed_ones(bag):
+    """Each topic's type hash (RIHS01) equals the one ROS installed for that type."""
+    folder, _out = bag
+    _messages, types, hashes = read_bag(folder)
+    # A ROS install's prefixes, or the venv's (the PyPI wheels install share/ there).
+    prefixes = [*filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)),
+                sys.prefix]
+    for topic, msgtype in types.items():
+        package, kind, name = msgtype.split("/")
+        description = next(path for prefix in prefixes
+                           if (path := Path(prefix, "share", package, kind, f"{name}.json"))
+                           .is_file())
+        installed = json.loads(description.read_text())["type_hashes"][0]["hash_string"]
+        assert hashes[topic] == installed, topic
+
+
+# ----------------------------------------------------------------- deploy's errors
+
+def assert_one_clear_line(done: subprocess.CompletedProcess, code: int, *words: str) -> None:
+    assert done.returncode == code, done.stdout + done.stderr
+    assert "Traceback" not in done.stderr, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("deploy: "), done.stderr
+    assert all(word in lines[0] for word in words), lines[0]
+
+
+def test_a_missing_or_broken_genome_file_is_one_line(tmp_path):
+    missing = tmp_path / "nothing.json"
+    assert_one_clear_line(deploy("--genome", str(missing), domain_offset=71), 2,
+                          str(missing), "cannot read")
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"format": "neat-genome", "version": 1, ')
+    assert_one_clear_line(deploy("--genome", str(broken), domain_offset=71), 2, str(broken))
+
+
+def test_an_unwritable_output_folder_is_refused_before_the_episode(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    done = deploy("--out", str(blocker / "walk"), domain_offset=71)
+    assert_one_clear_line(done, 2, "cannot write", str(blocker))
+    assert "[deploy]" not in done.stdout, "refused before any episode ran"
+    done = deploy("--no-render", "--bag", str(blocker / "bag"), domain_offset=71)
+    assert_one_clear_line(done, 2, "cannot write", str(blocker))
+    existing = tmp_path / "old_bag"
+    existing.mkdir()
+    assert_one_clear_line(deploy("--no-render", "--bag", str(existing), domain_offset=71), 2,
+                          "already exists")
+
+
+def test_without_rosbags_bag_says_what_to_install(tmp_path):
+    python = ("import sys; sys.modules['rosbags'] = None\n"
+              "from evolution_manager.deploy import main\nsys.exit(main(sys.argv[1:]))")
+    done = deploy("--no-render", "--bag", str(tmp_path / "bag"), python=python, domain_offset=71)
+    assert_one_clear_line(done, 2, "pip install rosbags")
+
+
+def test_a_sim_that_does_not_answer_is_one_line():
+    """Discovery off: the sim and brain run, but nothing can reach them."""
+    done = deploy("--no-render", "--max-steps", "10", "--start-timeout", "5",
+                  discovery="OFF", domain_offset=71)
+    assert_one_clear_line(done, 1, "did not answer within 5 s",
+                          "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF")
