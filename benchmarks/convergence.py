@@ -48,13 +48,13 @@ from msg_config.config import from_mapping  # noqa: E402
 
 
 def physics_v1() -> SimConfig:
-    """The first physics model, from its settings file."""
+    """Return the first physics model, read from its settings file."""
     return from_mapping(SimConfig, resolve_extends(preset_path("physics_v1"))["sim"],
                         source="physics_v1")
 
 
 def model_without_servo_override() -> str:
-    """A model file whose hill servo uses the PID's own gains (ankle kd 4)."""
+    """Write a model file whose hill servo uses the PID's own gains (ankle kd 4)."""
     data = yaml.safe_load(Path(DEFAULT_MODEL_FILE).read_text())
     data["hill"].pop("servo", None)
     handle = tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False)
@@ -64,7 +64,7 @@ def model_without_servo_override() -> str:
 
 
 def settings() -> dict[str, SimConfig]:
-    """The rows of the study: name -> SimConfig."""
+    """Return the rows of the study: name -> SimConfig."""
     v2 = SimConfig()
     engine = v2.engine
     compliant = dataclasses.replace(engine, contact_stiffness=2e5, contact_damping=1500.0)
@@ -81,7 +81,7 @@ def settings() -> dict[str, SimConfig]:
 
 
 def run(sim: SimConfig, controller: str, steps: int) -> dict:
-    """One open-loop episode with every rule off; its COM path and substep measures."""
+    """Run one open-loop episode with every rule off: its COM path and substep measures."""
     episode = EpisodeConfig(max_steps=steps).only_rules()
     with EpisodeRunner(sim=sim, episode=episode) as runner:
         recorder = SubstepRecorder(runner.skeleton)
@@ -108,12 +108,12 @@ def run(sim: SimConfig, controller: str, steps: int) -> dict:
 
 
 def doubled(sim: SimConfig) -> SimConfig:
-    """The same physics at twice the rate."""
+    """Return the same physics at twice the rate."""
     return dataclasses.replace(sim, physics_hz=2 * sim.physics_hz)
 
 
 def deviation_cm(a: dict, b: dict) -> float:
-    """Largest distance between two centre-of-mass paths, cm."""
+    """Return the largest distance between two centre-of-mass paths, cm."""
     return float(np.linalg.norm(a["path"] - b["path"], axis=1).max() * 100.0)
 
 
@@ -131,7 +131,7 @@ def study_row(sim: SimConfig, stand_steps: int, motion_steps: int) -> tuple[dict
 
 
 def print_row(name: str, row: dict) -> None:
-    """One line of the table."""
+    """Print one line of the table."""
     print(f"| {name} | {row['max_pitch_deg']:.2f} | {row['force_bw']:.3f} | "
           f"{row['penetration_p99_mm']:.2f} | {row['sine_dev_cm']:.2f} | "
           f"{row['random_dev_cm']:.2f} | {row['random_hf_share']:.3f} | {row['rate']:.0f} |",
@@ -139,7 +139,7 @@ def print_row(name: str, row: dict) -> None:
 
 
 def draw(traces: dict, path: Path, control_dt: float) -> None:
-    """Standing pitch of every row, and the sine motion's COM paths of the default."""
+    """Draw the standing pitch of every row and the sine motion's COM paths of the default."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -176,7 +176,7 @@ def compare_muscle_models(sim: SimConfig, models: list[str], steps: int, repeats
 
 
 def physics_v1() -> SimConfig:
-    """The first physics model, from its settings file."""
+    """Return the first physics model, read from its settings file."""
     from evolution_manager.run_config import preset_path, resolve_extends
     from msg_config.config import from_mapping
     return from_mapping(SimConfig, resolve_extends(preset_path("physics_v1"))["sim"],
@@ -184,7 +184,7 @@ def physics_v1() -> SimConfig:
 
 
 def compare_physics(steps: int, repeats: int) -> None:
-    """Episode rate and the cost of a 10,000-step episode, default vs physics_v1, interleaved."""
+    """Print episode rates and a 10,000-step episode's cost, default vs physics_v1."""
     runners = {"default (v2)": EpisodeRunner(episode=EpisodeConfig(max_steps=10 ** 9)
                                              .only_rules()),
                "physics_v1": EpisodeRunner(sim=physics_v1(),

@@ -365,7 +365,7 @@ class Skeleton:
         return self._touching_now() | self._touched_earlier
 
     def ground_loads(self) -> dict[int, float]:
-        """Normal ground force (N) on each touching link: now, or the control step's mean.
+        """Return the normal ground force (N) on each touching link: now, or the step's mean.
 
         With ``contact_sensing: control_step`` the forces of all the last control
         step's substeps are averaged, a force sensor that integrates over the control

@@ -32,7 +32,7 @@ PHYSICS_V1 = load_run_config("physics_v1").sim
 
 
 def com_path(sim: SimConfig, controller, steps: int) -> np.ndarray:
-    """The centre of mass (x, z) after every control step, every rule off."""
+    """Return the centre of mass (x, z) after every control step, every rule off."""
     with EpisodeRunner(sim=sim, episode=EpisodeConfig(max_steps=steps).only_rules()) as r:
         control = controller(r)
         obs, path = r.reset(), []
