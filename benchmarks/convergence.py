@@ -42,15 +42,8 @@ from biped_sim.episode import EpisodeRunner  # noqa: E402
 from biped_sim.model import DEFAULT_MODEL_FILE  # noqa: E402
 from biped_sim.render import make_controller  # noqa: E402
 from biped_sim.skeleton import GRAVITY  # noqa: E402
-from evolution_manager.run_config import preset_path, resolve_extends  # noqa: E402
+from evolution_manager.run_config import load_run_config  # noqa: E402
 from evolution_manager.validate import SubstepRecorder, high_frequency_share  # noqa: E402
-from msg_config.config import from_mapping  # noqa: E402
-
-
-def physics_v1() -> SimConfig:
-    """Return the first physics model, read from its settings file."""
-    return from_mapping(SimConfig, resolve_extends(preset_path("physics_v1"))["sim"],
-                        source="physics_v1")
 
 
 def model_without_servo_override() -> str:
@@ -65,12 +58,12 @@ def model_without_servo_override() -> str:
 
 def settings() -> dict[str, SimConfig]:
     """Return the rows of the study: name -> SimConfig."""
-    v2 = SimConfig()
+    v1, v2 = load_run_config("physics_v1").sim, SimConfig()
     engine = v2.engine
     compliant = dataclasses.replace(engine, contact_stiffness=2e5, contact_damping=1500.0)
     return {
-        "physics_v1 (240 Hz, pid_v1)": physics_v1(),
-        "v1 at 960 Hz": dataclasses.replace(physics_v1(), physics_hz=960),
+        "physics_v1 (240 Hz, pid_v1)": v1,
+        "v1 at 960 Hz": dataclasses.replace(v1, physics_hz=960),
         "v2 at 480 Hz": dataclasses.replace(v2, physics_hz=480),
         "v2 (960 Hz, hill) default": v2,
         "v2, 10 solver iterations": dataclasses.replace(v2, solver_iterations=10),

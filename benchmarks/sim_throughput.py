@@ -42,6 +42,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from biped_sim.config import EpisodeConfig, SimConfig  # noqa: E402
 from biped_sim.episode import EpisodeRunner  # noqa: E402
 import biped_sim.skeleton as skeleton_module  # noqa: E402
+from evolution_manager.run_config import load_run_config  # noqa: E402
 
 
 def episode_rate(runner: EpisodeRunner, steps: int) -> float:
@@ -175,19 +176,11 @@ def compare_muscle_models(sim: SimConfig, models: list[str], steps: int, repeats
         runner.close()
 
 
-def physics_v1() -> SimConfig:
-    """Return the first physics model, read from its settings file."""
-    from evolution_manager.run_config import preset_path, resolve_extends
-    from msg_config.config import from_mapping
-    return from_mapping(SimConfig, resolve_extends(preset_path("physics_v1"))["sim"],
-                        source="physics_v1")
-
-
 def compare_physics(steps: int, repeats: int) -> None:
     """Print episode rates and a 10,000-step episode's cost, default vs physics_v1."""
     runners = {"default (v2)": EpisodeRunner(episode=EpisodeConfig(max_steps=10 ** 9)
                                              .only_rules()),
-               "physics_v1": EpisodeRunner(sim=physics_v1(),
+               "physics_v1": EpisodeRunner(sim=load_run_config("physics_v1").sim,
                                            episode=EpisodeConfig(max_steps=10 ** 9)
                                            .only_rules())}
     rates = {name: 0.0 for name in runners}

@@ -224,13 +224,13 @@ class EpisodeRunner:
 
     def _observe(self) -> Observation:
         sk = self.skeleton
-        contacts = sk.ground_contact_links()
+        contacts, loads = sk.ground_contacts(with_loads=self._load_floor is not None)
         positions, velocities = sk.link_states(self._need_velocity)
         com = np.array(weighted_sum(self._masses, positions.tolist()))
         if self._start_feet_x is None:
             self._start_feet_x = positions[self._feet, 0].copy()
             self._start_com_x = float(com[0])
-        flags = self._foot_flags(contacts)
+        flags = self._foot_flags(contacts, loads)
         self._fallen = not self._fall_links.isdisjoint(contacts)
         inputs = flags
         if self.inputs.extra:
@@ -241,16 +241,15 @@ class EpisodeRunner:
             joint_torques=self.muscles.torque.copy(), body_positions=positions, com=com,
             torso_pitch=float(sk.root_q[2]), feet_x=positions[self._feet, 0] - self._start_feet_x)
 
-    def _foot_flags(self, contacts: set[int]) -> np.ndarray:
+    def _foot_flags(self, contacts: set[int], loads: dict | None) -> np.ndarray:
         """+1 for a foot that touches (foot_sensing contact) or is loaded (load), else -1.
 
         At step 0 no physics step has run, so Bullet has computed no contact force yet:
         the reset pose stands on both soles, and the load sensor reads the contacts.
         """
-        if self._load_floor is None or self.step_count == 0:
+        if loads is None or self.step_count == 0:
             on = [link in contacts for link in self._foot_links]
         else:
-            loads = self.skeleton.ground_loads()
             on = [loads.get(link, 0.0) > self._load_floor for link in self._foot_links]
         return np.array([FLAG_CONTACT if v else FLAG_NO_CONTACT for v in on])
 

@@ -362,24 +362,25 @@ class Skeleton:
 
     def ground_contact_links(self) -> set[int]:
         """Links touching the ground now, or during the last control step (contact_sensing)."""
-        return self._touching_now() | self._touched_earlier
+        return self.ground_contacts()[0]
 
-    def ground_loads(self) -> dict[int, float]:
-        """Return the normal ground force (N) on each touching link: now, or the step's mean.
+    def ground_contacts(self, with_loads: bool = False) -> tuple[set[int], dict | None]:
+        """Touching links and, ``with_loads``, their normal ground forces (N): one contact read.
 
-        With ``contact_sensing: control_step`` the forces of all the last control
-        step's substeps are averaged, a force sensor that integrates over the control
-        period (a rigid contact's force comes in impulses that one substep can miss).
+        Touching: now, or during the last control step (``contact_sensing: control_step``).
+        Forces: now, or with ``control_step`` the mean over all the last control step's
+        substeps, a force sensor that integrates over the control period (a rigid
+        contact's force comes in impulses that one substep can miss).
         """
+        points = self.ground_contact_points()
+        touching = {pt[3] for pt in points} | self._touched_earlier
+        if not with_loads:
+            return touching, None
         load = dict(self._load_earlier)
-        _add_normal_forces(load, self.ground_contact_points())
+        _add_normal_forces(load, points)
         if self.sim.contact_sensing == "control_step":
-            return {link: force / self.substeps for link, force in load.items()}
-        return load
-
-    def _touching_now(self) -> set[int]:
-        points = p.getContactPoints(self.robot, self.plane, physicsClientId=self.client)
-        return {pt[3] for pt in points}
+            load = {link: force / self.substeps for link, force in load.items()}
+        return touching, load
 
     def link_states(self, velocity: bool = False):
         """(positions 12x3, linear velocities 12x3 or None) of the body COMs."""
