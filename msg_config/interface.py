@@ -58,9 +58,12 @@ class QosSpec:
 
 
 QOS_PROFILES: dict[str, QosSpec] = {
-    # Lockstep traffic: never drop a step; depth 10 so a burst across an episode
-    # boundary cannot overwrite the message the peer is waiting for.
-    "lockstep": QosSpec("reliable", "volatile", 10, "per-step exchange between sim and brain"),
+    # Lockstep traffic: never drop a step.  The writer keeps the last 1000 samples for
+    # retransmission, so a third reader that falls behind (deploy --bag, `ros2 bag
+    # record` on a loaded machine) still gets every step; KEEP_LAST never blocks the
+    # writer, so a reader that never acknowledges cannot stall the pair.
+    "lockstep": QosSpec("reliable", "volatile", 1000,
+                        "per-step exchange between sim and brain"),
     # Telemetry for humans and tools (`ros2 topic echo`): latest value matters.
     "telemetry": QosSpec("reliable", "volatile", 10, "sensor telemetry"),
     # Results and status: a late-joining manager still sees the last one.
