@@ -10,8 +10,9 @@ Modes
   publishes the observation of step k on ``biped/foot_contacts`` tagged
   ``lockstep:<episode>:<k>`` and applies only a target message carrying that
   exact tag; stale, duplicated, untagged or stray messages are dropped (and
-  counted).  While it waits it re-sends the pending observation every
-  ``resend_period_s``, so discovery delays and a restarted brain cannot stall it.
+  counted).  An observation still unanswered after a whole ``resend_period_s``
+  is re-sent each period, so discovery delays, a lost sample and a restarted
+  brain cannot stall it; a step that waits 10 periods is logged once.
 - ``realtime``: a timer steps the physics at the control rate with the latest
   well-formed targets (the standing pose until the first arrives).  Its
   observations are labelled ``realtime:<episode>:<k>`` (no lockstep: any
@@ -75,6 +76,8 @@ SECTION_PREFIXES = frozenset(prefix for prefix, _cls in SECTIONS)
 # Counted per episode, in its summary: wrong or no tag (stale, duplicate, stray), right
 # tag but no or a wrong MAC (with a secret), right tag and MAC but not 11 finite values.
 REJECT_REASONS = ("dropped_messages", "rejected_mac", "malformed_messages")
+# A lockstep step that waits this many re-send periods is logged (once per step).
+RESENDS_BEFORE_WARNING = 10
 
 
 def build_runner(sections: dict) -> EpisodeRunner:
@@ -129,6 +132,8 @@ class SimNode(Node):
         self.active = False
         self.rejects = Counter()  # messages not taken in the current episode, per reason
         self.last_targets = None
+        self._waiting_on = ("", -1)   # (episode, step) pending at the last re-send tick
+        self._resends = 0
 
         self._make_interfaces()
         self.guard.start()
@@ -190,7 +195,7 @@ class SimNode(Node):
         self.pub_episode = pub("episode")
         self.pub_clock = pub("clock")
         self.pub_markers = pub("markers")
-        ros_contract.subscription(self, "target_angles", self._on_targets)
+        self.sub_targets = ros_contract.subscription(self, "target_angles", self._on_targets)
         srv_type, srv_name = ros_contract.service("reset")
         self.create_service(srv_type, srv_name, self._on_reset)
 
@@ -315,8 +320,20 @@ class SimNode(Node):
             self.start_episode("by auto_reset")
 
     def _resend_pending(self) -> None:
-        if self.mode == "lockstep" and self.active and self.pending_obs is not None:
-            self._publish_observation(self.pending_obs)
+        """Re-send an observation that waited a whole period; say so once if it waits long."""
+        if self.mode != "lockstep" or not self.active or self.pending_obs is None:
+            return
+        waiting_on = (self.episode_id, self.pending_obs.step)
+        if waiting_on != self._waiting_on:   # progress since the last tick: nothing lost
+            self._waiting_on, self._resends = waiting_on, 0
+            return
+        self._resends += 1
+        self._publish_observation(self.pending_obs)
+        if self._resends == RESENDS_BEFORE_WARNING:
+            self.get_logger().warning(
+                f"episode {self.episode_id} has waited at step {self.pending_obs.step} for "
+                f"{self._resends} re-sends of its observation: is a brain answering on "
+                f"{self.pub_inputs.topic_name} -> {self.sub_targets.topic_name}?")
 
     # ---------------------------------------------------------------- publishing
 

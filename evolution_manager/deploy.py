@@ -176,19 +176,22 @@ def _spin_until(executor, predicate, timeout_s: float, pair, why: str) -> None:
         if not pair.alive():
             raise DeployError(f"a node of the sim/brain pair exited: {_last_words(pair)}")
         if time.monotonic() > deadline:
-            raise DeployError(why)
+            # What each live node said last tells a stalled pair from a slow one.
+            raise DeployError(f"{why}; {_last_words(pair, lines=3, exited_only=False)}")
         executor.spin_once(timeout_sec=0.1)
 
 
-def _last_words(pair) -> str:
-    """Give the last line each exited node wrote to its log (how it died)."""
+def _last_words(pair, lines: int = 1, exited_only: bool = True) -> str:
+    """Give the last lines each (exited) node wrote to its log: how it died, or where it is."""
     words = []
     for process, role in zip(pair.processes, ("sim", "brain")):
-        if process.poll() is None:
+        code = process.poll()
+        if code is None and exited_only:
             continue
         log = pair.log_dir / f"{pair.namespace.strip('/').replace('/', '_')}-{role}.log"
-        lines = log.read_text(errors="replace").strip().splitlines() if log.exists() else []
-        words.append(f"{role} (exit {process.returncode}): {lines[-1] if lines else 'no output'}")
+        text = log.read_text(errors="replace").strip().splitlines() if log.exists() else []
+        state = "running" if code is None else f"exit {code}"
+        words.append(f"{role} ({state}): {' | '.join(text[-lines:]) or 'no output'}")
     return "; ".join(words)
 
 

@@ -177,8 +177,10 @@ def test_fitness_modes_score_the_same_summary_as_documented():
 def test_make_deploy_replays_the_shipped_champion_identically(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(14)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
-    done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--no-render"],
-                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    # deploy's own --timeout ends first, so a stall says where each node was.
+    done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--no-render",
+                           "--timeout", "240"],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=400)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "(identical)" in done.stdout, done.stdout
 

@@ -469,7 +469,11 @@ def test_external_workers_share_a_secret_file_and_refuse_an_open_one(monkeypatch
     manager = None
     try:
         manager = Manager(domain, ["/h1"], pairs=[], secret_file=str(secret_file))
-        results = manager.evaluator.evaluate(genomes, timeout_s=HANG_GUARD_S)
+        try:
+            results = manager.evaluator.evaluate(genomes, timeout_s=HANG_GUARD_S)
+        except WorkerFailure as exc:   # say where each node was, not only the manager
+            logs = {p.name: p.read_text()[-1500:] for p in tmp_path.glob("*.log")}
+            raise AssertionError(f"{exc}\n{logs}") from None
         assert all(same(a, b) for a, b in zip(results, expected))
     finally:
         pair.stop()
