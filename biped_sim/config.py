@@ -147,6 +147,10 @@ class SimConfig:
     foot_load_threshold: float = setting(
         0.05, exclusive_minimum=0.0, maximum=1.0,
         doc="foot_sensing load: the share of body weight above which a foot is loaded")
+    action_delay_steps: int = setting(
+        0, minimum=0, maximum=10,
+        doc="targets act this many control steps after they are given (the standing pose "
+            "until then): the latency of a real controller, or of the realtime mode; 0 = none")
     engine: EngineConfig = setting(
         default_factory=EngineConfig,
         doc="the Bullet settings that shape the motion, each stated (docs/physics.md)")
@@ -221,6 +225,13 @@ class EpisodeConfig:
         0.1, minimum=0.0, doc="a touchdown counts as a step (gait statistics, the 'gait' "
                               "fitness) only if it lands this far (m) ahead of the other "
                               "foot's last touchdown: shuffling and foot chatter are no steps")
+    start_velocity_noise: float = setting(
+        0.0, minimum=0.0, maximum=5.0,
+        doc="a small push at every reset: random joint velocities (rad/s, standard "
+            "deviation) added to the standing pose, the same at every reset of a world "
+            "(seeded by start_noise_seed); 0 = the exact standing pose")
+    start_noise_seed: int = setting(0, minimum=0,
+                                    doc="seed of start_velocity_noise (one push per seed)")
 
     def only_rules(self, *names: str) -> "EpisodeConfig":
         """Return a copy with every early-termination rule off except ``names``."""

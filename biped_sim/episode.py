@@ -6,6 +6,13 @@ switchable in EpisodeConfig), checked after every control step in this order:
 fall, both_feet_off, feet_behind, then the step budget (max_steps).  Targets are
 checked before the step: NaN/inf/wrong length -> "invalid_targets"; outside the
 joint limits -> "target_out_of_limits" when that rule is on, else clipped.
+
+Worlds that are a little different (evolution over several of them,
+``evolution_manager.worlds``, and the validity report): ``sim.action_delay_steps``
+applies each step's targets that many steps late (the standing pose first), and
+``episode.start_velocity_noise`` starts every episode with a small seeded push of
+the joints.  Every result also reports the muscles' positive mechanical work (J,
+summed over every physics substep) and the body weight, for the cost of transport.
 """
 
 from __future__ import annotations
@@ -57,6 +64,8 @@ class EpisodeResult:
     sim_time: float   # s
     gait_steps: int = 0             # alternating touchdowns (left, right, left, ...)
     mean_step_length: float = 0.0   # mean forward distance between them (m)
+    positive_work: float = 0.0      # J: the muscles' positive mechanical work, every substep
+    body_weight: float = 0.0        # N: m g (cost of transport = positive_work / (m g d))
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -141,7 +150,11 @@ class EpisodeRunner:
     # ---------------------------------------------------------------- episode API
     def reset(self) -> Observation:
         self.skeleton.restore()
+        if self.episode.start_velocity_noise > 0.0:
+            self.skeleton.push(self._start_push())
         self.muscles.reset()
+        # sim.action_delay_steps: the targets given wait here; the standing pose acts first.
+        self._delayed = collections.deque([self.standing_pose] * self.sim.action_delay_steps)
         self.step_count = 0
         self.done = False
         self.reason: str | None = None
@@ -161,6 +174,9 @@ class EpisodeRunner:
         targets = self._checked_targets(targets)
         if targets is None:
             return self.observation
+        if self._delayed:
+            self._delayed.append(targets)
+            targets = self._delayed.popleft()
         self.skeleton.step(self.muscles, targets, self.substep_observer)
         self.step_count += 1
         self.observation = self._observe()
@@ -184,7 +200,9 @@ class EpisodeRunner:
             steps=self.step_count, reason=self.reason or "", left_x=left_x, right_x=right_x,
             distance=float(self.observation.com[0] - self._start_com_x),
             sim_time=self.step_count * self.control_dt, gait_steps=self._gait.steps,
-            mean_step_length=self._gait.mean_length())
+            mean_step_length=self._gait.mean_length(),
+            positive_work=float(self.skeleton.positive_work),
+            body_weight=self.skeleton.total_mass * GRAVITY)
 
     def close(self) -> None:
         self.skeleton.close()
@@ -196,6 +214,11 @@ class EpisodeRunner:
         self.close()
 
     # ---------------------------------------------------------------- internals
+    def _start_push(self) -> np.ndarray:
+        """Draw the joint velocities of episode.start_velocity_noise (one draw per seed)."""
+        rng = np.random.default_rng(self.episode.start_noise_seed)
+        return rng.normal(0.0, self.episode.start_velocity_noise, NUM_JOINTS)
+
     def _end(self, reason: str) -> None:
         self.done, self.reason = True, reason
 

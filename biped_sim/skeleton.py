@@ -138,6 +138,20 @@ def skeleton_urdf(model: SkeletonModel) -> str:
     return "\n".join(parts)
 
 
+def positive_power(torques: list[float], velocities) -> float:
+    """Sum of the joints' positive powers tau * qd (W), in joint order (plain floats).
+
+    Negative work (a muscle braking) is not subtracted: muscles spend energy to
+    brake too, so the positive part is the usual mechanical-cost measure.
+    """
+    total = 0.0
+    for tau, qd in zip(torques, velocities):
+        power = tau * qd
+        if power > 0.0:
+            total += power
+    return total
+
+
 def _add_normal_forces(load: dict[int, float], points) -> None:
     """Add each contact point's normal force (PyBullet's field 9, N) to its link's total."""
     for pt in points:
@@ -174,6 +188,7 @@ class Skeleton:
         self.start_root = np.array([0.0, self.standing_root_height(), 0.0])
         self._put_in_standing_pose()
         self._state = p.saveState(physicsClientId=cid)
+        self.positive_work = 0.0   # J: the muscles' positive work since the last restore
         self._read_all()
 
     # ---------------------------------------------------------------- building
@@ -304,7 +319,15 @@ class Skeleton:
         p.restoreState(self._state, physicsClientId=cid)
         p.performCollisionDetection(physicsClientId=cid)
         self._touched_earlier, self._load_earlier = set(), {}
+        self.positive_work = 0.0
         self._read_all()
+
+    def push(self, joint_velocities) -> None:
+        """Give the 11 muscle joints these velocities (rad/s), keeping every angle."""
+        for jid, angle, velocity in zip(self.joint_ids, self.q.tolist(), joint_velocities):
+            p.resetJointState(self.robot, jid, angle, float(velocity),
+                              physicsClientId=self.client)
+        self.refresh()
 
     def refresh(self) -> None:
         """Re-read the joint states after changing them from outside (resetJointState)."""
@@ -331,13 +354,16 @@ class Skeleton:
         sense_load = every_substep and self.sim.foot_sensing == "load"
         touched: set[int] = set()
         load: dict[int, float] = {}
+        work, forces = 0.0, None
         for k in range(self.substeps):
             if k:
                 # Tuples go straight into the numpy PID (no array building here).
                 q, qd, _, _ = zip(*p.getJointStates(robot, ids, physicsClientId=cid))
+                work += positive_power(forces, qd)   # the last substep's torque at its outcome
             torque = muscles.compute(targets, q, qd)
             # A list parses faster than an ndarray in pybullet (1.5 vs 2.3 us).
-            p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=torque.tolist(),
+            forces = torque.tolist()
+            p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=forces,
                                         physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
             if observer is not None:
@@ -349,6 +375,7 @@ class Skeleton:
                     _add_normal_forces(load, points)
         self._touched_earlier, self._load_earlier = touched, load
         self._read_all()
+        self.positive_work += (work + positive_power(forces, self.qd.tolist())) * self.dt
 
     def ground_contact_points(self) -> list[tuple]:
         """Return the skeleton's contact points with the ground now (PyBullet's tuples)."""

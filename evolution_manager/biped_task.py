@@ -13,6 +13,7 @@ import os
 from biped_sim.episode import EpisodeRunner
 from biped_sim.render import render_episode
 from evolution_manager.run_config import output_map_for, override, run_config_from_dict
+from evolution_manager.worlds import evaluate_in_worlds, world_configs
 from msg_config.interface import JOINT_NAMES
 from neat_brain.controller import BrainController
 from neat_brain.evaluators import EvalResult, ProcessPoolEvaluator, SerialEvaluator
@@ -58,7 +59,9 @@ def gait_fitness(summary: dict, config) -> float:
     The distance is weighted by stepping = min(1, steps * nominal / distance): a
     walker with an alternating step per nominal_step_length keeps all of it, a
     hopper or slider only unstepped_weight of it.  With a speed cap, distance
-    beyond speed_cap * time survived is not counted.
+    beyond speed_cap * time survived is not counted.  With an energy weight w,
+    w * positive_work / (m g) is taken off (a gait of cost of transport c over
+    distance d loses w c d).
     """
     fit = config.fitness
     distance = max(float(summary["distance"]), 0.0)
@@ -70,7 +73,15 @@ def gait_fitness(summary: dict, config) -> float:
     weight = fit.unstepped_weight + (1.0 - fit.unstepped_weight) * stepping
     alive = int(summary["steps"]) / config.episode.max_steps
     score = distance * weight + fit.step_bonus * steps + fit.survival_bonus * alive
+    if fit.energy_weight > 0.0:
+        score -= fit.energy_weight * energy_height(summary)
     return max(score, config.episode.fitness_eps)
+
+
+def energy_height(summary: dict) -> float:
+    """Return positive_work / (m g): how high (m) the muscles' work could lift the body."""
+    weight = float(summary.get("body_weight", 0.0))
+    return float(summary.get("positive_work", 0.0)) / weight if weight > 0.0 else 0.0
 
 
 def score_summary(summary: dict, config) -> float:
@@ -109,14 +120,16 @@ _WORKER: dict = {}
 
 
 def init_worker(config_data: dict) -> None:
-    """Pool initializer: build the world once per process (reset is cheap)."""
+    """Pool initializer: build each world once per process (reset is cheap)."""
     config = run_config_from_dict(config_data, source="worker config")
     _WORKER["config"] = config
-    _WORKER["runner"] = make_runner(config)
+    _WORKER["runners"] = [make_runner(world) for _name, world in world_configs(config)]
 
 
 def evaluate_in_worker(genome: Genome) -> EvalResult:
-    return run_episode(_WORKER["runner"], genome, _WORKER["config"])
+    runners = iter(_WORKER["runners"])   # in world_configs order, as evaluate_in_worlds asks
+    return evaluate_in_worlds(_WORKER["config"], [genome], lambda world, genomes: [
+        run_episode(next(runners), genomes[0], world)])[0]
 
 
 class InProcessEvaluator:

@@ -395,11 +395,19 @@ def report(summary: dict, genome, max_steps: int | None) -> None:
           f"(max(L_x, R_x); centre of mass {summary['distance']:.4f} m) in {summary['steps']} "
           f"steps ({summary['sim_time']:.1f} s), ended by {summary['reason']}; "
           f"{summary['gait_steps']} alternating steps of {summary['mean_step_length']:.3f} m")
-    recorded = genome.fitness
+    recorded, where = genome.fitness, "recorded in the genome file"
+    worlds = genome.metadata.get("world_fitness")
+    if isinstance(worlds, dict):   # evolved over several worlds: this episode is the default's
+        recorded = worlds.get("default")
+        where = (f"its default world's score of {len(worlds)} worlds (fitness "
+                 f"{genome.fitness:.6f}: {', '.join(worlds)})")
     if recorded is not None and max_steps is None:
         same = "identical" if score == float(recorded) else "DIFFERENT"
-        print(f"[deploy] fitness ({config.fitness.mode}) {score:.6f}; recorded in the genome "
-              f"file: {recorded:.6f} ({same})")
+        print(f"[deploy] fitness ({config.fitness.mode}) {score:.6f}; {where}: "
+              f"{float(recorded):.6f} ({same})")
+    elif worlds is not None and max_steps is None:
+        print(f"[deploy] fitness ({config.fitness.mode}) {score:.6f}; it was evolved in "
+              f"other worlds ({', '.join(worlds)}), not the default one replayed here")
         evolved = genome.metadata.get("evolved")
         if isinstance(evolved, dict) and "fitness" in evolved:
             print(f"[deploy] when evolved it scored {evolved['fitness']:.6f}: "

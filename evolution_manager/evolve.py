@@ -31,6 +31,7 @@ from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, config_dige
 from evolution_manager.biped_task import InProcessEvaluator
 from evolution_manager.run_dir import RunDirectory, checkpoint_files
 from evolution_manager.workers import WorkerPair, new_run_id, run_namespaces, stop_all
+from evolution_manager.worlds import evaluate_in_worlds
 from msg_config.config import ConfigError
 
 
@@ -177,6 +178,7 @@ class GraphBackend:
         import rclpy
         from evolution_manager.graph_evaluator import GraphEvaluator, discover_worker_namespaces
         self.rclpy = rclpy
+        self.config = config
         if not rclpy.ok():
             rclpy.init(args=None)
         # The manager node shows the run's effective settings as read-only parameters.
@@ -206,7 +208,10 @@ class GraphBackend:
         self.evaluator = GraphEvaluator(self.node, config, namespaces, self.pairs, log=say)
 
     def evaluate(self, genomes):
-        return self.evaluator.evaluate(genomes)
+        def evaluate_in(world, batch):
+            self.evaluator.use_world(world)
+            return self.evaluator.evaluate(batch)
+        return evaluate_in_worlds(self.config, genomes, evaluate_in)
 
     def close(self, abort: bool = False) -> None:
         stop_all(self.pairs)

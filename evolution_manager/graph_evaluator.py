@@ -149,7 +149,27 @@ class GraphEvaluator:
 
     def _episode_timeout(self) -> float:
         configured = self.config.graph.episode_timeout_s
-        return configured if configured > 0 else 5.0 + 0.005 * self.config.episode.max_steps
+        if configured > 0:
+            return configured
+        # A substep costs about the same at any rate: more of them, more time.
+        rate = max(1.0, self.config.sim.physics_hz / 960)
+        return 5.0 + 0.005 * rate * self.config.episode.max_steps
+
+    def use_world(self, config) -> None:
+        """Score the next evaluate() call in this world (evolution_manager.worlds).
+
+        Idle workers get its settings at once; they act from the next reset, and a
+        worker takes no genome before its sim has acknowledged them.
+        """
+        self.config = config
+        params = sim_parameters(config)
+        if params == self.sim_params:
+            return
+        self.sim_params = params
+        for worker in self.workers:
+            if worker.state == "idle":
+                worker.deadline = time.monotonic() + self.config.graph.request_timeout_s
+                self._configure(worker)
 
     def _next_counter(self) -> int:
         self._counter += 1
@@ -207,6 +227,8 @@ class GraphEvaluator:
         ready = ({"sim", "brain"} <= worker.instances.keys()
                  and all(c.service_is_ready() for c in (worker.set_brain, worker.set_sim,
                                                         worker.reset)))
+        if ready and self._crowded(worker):
+            return
         if ready:
             self._configure(worker)
         elif now > worker.deadline:
@@ -336,6 +358,24 @@ class GraphEvaluator:
                            "it is authenticated but this run has no secret file "
                            "(graph.secret_file)"))
         return False
+
+    def _crowded(self, worker: _Worker) -> bool:
+        """Refuse a first start whose namespace has more status writers than its two nodes.
+
+        The other nodes' status usually says so first (``_foreign``); this catches
+        the case where it has not arrived yet (discovered, not yet delivered).
+        """
+        if worker.pair is None or worker.generation != 1:
+            return False
+        writers = self.node.count_publishers(f"{worker.namespace.rstrip('/')}/"
+                                             f"{ros_contract.topic('status')[1]}")
+        if writers <= 2:
+            return False
+        self._fatal = (f"namespace {worker.namespace} already holds {writers - 2} other "
+                       "node(s) publishing worker status: another run or a hand-started "
+                       "worker on this ROS domain; give each run namespaces of its own (a "
+                       "run id: workers.run_namespaces) or stop the other one")
+        return True
 
     def _foreign(self, worker: _Worker, values: dict, signature: str) -> None:
         """Refuse (first start) or ignore a node in a spawned pair's namespace not started here."""

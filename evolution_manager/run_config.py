@@ -1,8 +1,9 @@
 """The whole configuration of an evolution run: one YAML file, loaded once.
 
 Sections: ``seed``, ``sim`` / ``episode`` / ``inputs`` (biped_sim), ``brain``
-(how network outputs become target angles: :func:`output_map_for`), ``neat``
-(the NEAT engine), ``run`` (generations, backend, workers, outputs) and
+(how network outputs become target angles: :func:`output_map_for`), ``fitness``,
+``neat`` (the NEAT engine), ``worlds`` (scoring over several worlds:
+:mod:`evolution_manager.worlds`), ``run`` (generations, backend, workers, outputs) and
 ``graph`` (the ROS worker pairs).  A file may leave any
 section or key out: defaults are the paper-faithful settings; the packaged
 ``config/*.yaml`` files are the presets (``quick`` for ``make evolve``,
@@ -46,7 +47,13 @@ MAX_WORKERS = 256
 # The sections that decide a run's results: a checkpoint stores their digest
 # (config_digest) and a resume with other values is refused.  ``run`` and ``graph``
 # (generations, workers, outputs, timeouts) may change between a run and its resume.
-RESULT_SECTIONS = ("seed", "sim", "episode", "inputs", "brain", "fitness", "neat")
+RESULT_SECTIONS = ("seed", "sim", "episode", "inputs", "brain", "fitness", "neat", "worlds")
+# Result settings added after checkpoints began to store the digest, with the value
+# that reproduces the runs made before them: a setting at that value is left out of
+# the digest, so those runs stay resumable (a new setting must be added here).
+LATER_SETTINGS = {"sim.action_delay_steps": 0, "episode.start_velocity_noise": 0.0,
+                  "episode.start_noise_seed": 0, "fitness.energy_weight": 0.0,
+                  "worlds.names": [], "worlds.combine": "worst", "worlds.push_velocity": 0.1}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -148,6 +155,38 @@ class FitnessConfig:
         0.0, minimum=0.0,
         doc="gait mode: distance counts at most speed_cap * time survived (m/s; 0 = no cap), so "
             "running faster than a walk earns nothing and lasting longer is the only way up")
+    energy_weight: float = setting(
+        0.0, minimum=0.0,
+        doc="gait mode: metres taken off per metre of height the muscles' positive work "
+            "could lift the body (positive_work / (m g)); a gait with cost of transport c "
+            "keeps (1 - energy_weight * c) of its distance term; 0 = no energy term")
+
+
+WORLD_COMBINES = ("worst", "mean")
+# What each world is: evolution_manager.worlds.world_config.
+WORLDS = ("default", "physics_2x", "friction_low", "friction_high", "latency", "push")
+
+
+@dataclass(frozen=True)
+class WorldsConfig:
+    """The ``worlds:`` section: score each genome in several slightly different worlds."""
+
+    names: list[str] = setting(
+        default_factory=list,
+        doc="the worlds each genome is scored in (evolution_manager.worlds: default, "
+            "physics_2x, friction_low, friction_high, latency, push); empty = only the world "
+            "of the sim/episode sections (the paper)")
+    combine: str = setting("worst", choices=WORLD_COMBINES,
+                           doc="a genome's fitness: its worst world's, or the mean over them")
+    push_velocity: float = setting(
+        0.1, exclusive_minimum=0.0, maximum=5.0,
+        doc="the push world: standard deviation (rad/s) of its joints' start velocities")
+
+    def validate(self, source: str, prefix: str) -> None:
+        for index, name in enumerate(self.names):
+            if name not in WORLDS or name in self.names[:index]:
+                raise ConfigError(source, _key(prefix, "names"),
+                                  f"distinct world names from: {', '.join(WORLDS)}", name)
 
 
 @dataclass(frozen=True)
@@ -159,6 +198,7 @@ class RunConfig:
     brain: BrainConfig = field(default_factory=BrainConfig)
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     neat: NeatConfig = field(default_factory=NeatConfig)
+    worlds: WorldsConfig = field(default_factory=WorldsConfig)
     run: RunSettings = field(default_factory=RunSettings)
     graph: GraphSettings = field(default_factory=GraphSettings)
 
@@ -185,7 +225,9 @@ def result_settings(config: RunConfig) -> dict:
 
 def config_digest(config: RunConfig) -> str:
     """SHA-256 of the result settings: what a checkpoint stores to name its configuration."""
-    text = json.dumps(result_settings(config), sort_keys=True, allow_nan=False)
+    settings = {key: value for key, value in result_settings(config).items()
+                if key not in LATER_SETTINGS or value != LATER_SETTINGS[key]}
+    text = json.dumps(settings, sort_keys=True, allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

@@ -8,7 +8,8 @@ Installed as ``ros2 run evolution_manager validate``.  The genome runs under its
 ``physics_v1`` laid over them (``--physics``).  One episode is measured substep by
 substep through :attr:`biped_sim.episode.EpisodeRunner.substep_observer`; four more
 replay it at twice the physics rate, at 10 % less and more ground friction and with the
-targets applied one control step late.  :func:`validate_controller` returns the whole
+targets applied one control step late: the worlds of the same names in
+:mod:`evolution_manager.worlds`.  :func:`validate_controller` returns the whole
 report as a dict (tests use it); :func:`format_report` gives the printed lines, the last
 one ``physically valid: yes`` or ``physically valid: no (<failed criteria>)``.
 What each number means and why each threshold is what it is: docs/physics.md,
@@ -30,6 +31,7 @@ from biped_sim.skeleton import GRAVITY
 from evolution_manager.biped_task import controller_for, make_runner
 from evolution_manager.run_config import (RunConfig, merge_mappings, override, preset_path,
                                           resolve_extends, run_config_from_dict)
+from evolution_manager.worlds import world_config
 from neat_brain.controller import OutputMap
 from neat_brain.genome import load_genome
 
@@ -82,25 +84,6 @@ class SubstepRecorder:
         self.saturated.append(np.abs(tau) >= self.strength * (1.0 - 1e-9))
 
 
-class DelayedController:
-    """The controller's targets applied one control step late (the standing pose first)."""
-
-    def __init__(self, controller, first_targets):
-        self.inner, self.first = controller, np.asarray(first_targets, dtype=float)
-        self.pending = self.first
-
-    def reset(self) -> None:
-        """Start over: the first step holds the standing pose."""
-        if callable(getattr(self.inner, "reset", None)):
-            self.inner.reset()
-        self.pending = self.first
-
-    def __call__(self, obs):
-        """Return the targets computed one step ago; compute this step's for later."""
-        out, self.pending = self.pending, self.inner(obs)
-        return out
-
-
 # ------------------------------------------------------------------ running
 
 def _capped(config: RunConfig, max_steps: int | None) -> RunConfig:
@@ -109,18 +92,12 @@ def _capped(config: RunConfig, max_steps: int | None) -> RunConfig:
     return override(config, **{"episode.max_steps": int(max_steps)})
 
 
-def _variants(config: RunConfig) -> dict:
-    sim = config.sim
-    return {
-        "physics_2x": override(config, **{"sim.physics_hz": 2 * sim.physics_hz}),
-        "friction_low": override(config, **{"sim.ground_friction": 0.9 * sim.ground_friction}),
-        "friction_high": override(config, **{"sim.ground_friction": 1.1 * sim.ground_friction}),
-    }
+VARIANTS = ("physics_2x", "friction_low", "friction_high", "latency")   # worlds replayed
 
 
 def _summary(result) -> dict:
     return {"distance_m": result.distance, "steps": result.steps, "reason": result.reason,
-            "gait_steps": result.gait_steps}
+            "gait_steps": result.gait_steps, "positive_work_j": result.positive_work}
 
 
 def _measured_run(config: RunConfig, make_controller,
@@ -149,12 +126,9 @@ def _measured_run(config: RunConfig, make_controller,
         return _summary(runner.result()), recorder, extra
 
 
-def _plain_run(config: RunConfig, make_controller, delayed: bool = False) -> dict:
+def _plain_run(config: RunConfig, make_controller) -> dict:
     with make_runner(config) as runner:
-        controller = make_controller(runner)
-        if delayed:
-            controller = DelayedController(controller, runner.standing_pose)
-        return _summary(runner.run(controller))
+        return _summary(runner.run(make_controller(runner)))
 
 
 # ------------------------------------------------------------------ measures
@@ -201,7 +175,7 @@ def _measures(recorder: SubstepRecorder, extra: dict, summary: dict, th: Thresho
     # m dv = ground impulse - m g T + other impulse: what the ground did not give, per m g T.
     unexplained = (extra["end_vz"] / (GRAVITY * duration) + 1.0 - mean_force) if n else 0.0
     share, rms = high_frequency_share(power, recorder.dt, th.high_frequency_hz)
-    positive_work = float(np.clip(power, 0.0, None).sum() * recorder.dt)
+    positive_work = summary["positive_work_j"]   # the runner's sum: the fitness's too
     distance = summary["distance_m"]
     loaded = loads > th.load_share
     clamped = np.asarray(recorder.clamped).reshape(n, -1).any(axis=1)
@@ -261,9 +235,8 @@ def validate_controller(config: RunConfig, make_controller, max_steps: int | Non
     config = _capped(config, max_steps)
     summary, recorder, extra = _measured_run(config, make_controller, th)
     runs = {"default": summary}
-    for name, variant in _variants(config).items():
-        runs[name] = _plain_run(variant, make_controller)
-    runs["delayed"] = _plain_run(config, make_controller, delayed=True)
+    for name in VARIANTS:
+        runs[name] = _plain_run(world_config(config, name), make_controller)
     measures = _measures(recorder, extra, summary, th)
     criteria = _criteria(runs, measures, th)
     failed = [name for name, passed in criteria.items() if not passed]
@@ -316,7 +289,7 @@ def format_report(report: dict) -> list[str]:
         _run_line(f"physics at {2 * s['physics_hz']} Hz", runs["physics_2x"]),
         _run_line("friction -10 %", runs["friction_low"]),
         _run_line("friction +10 %", runs["friction_high"]),
-        _run_line("targets one control step late", runs["delayed"]),
+        _run_line("targets one control step late", runs["latency"]),
         f"mean vertical ground force: {m['mean_vertical_force_bw']:.3f} BW "
         f"(support not from the ground {m['unexplained_support_bw']:+.3f} BW)",
         f"ground penetration: p99 {m['penetration_p99_mm']:.1f} mm, "

@@ -174,6 +174,8 @@ class Population:
         results = [as_result(r, self.config.invalid_fitness) for r in results]
         for genome, result in zip(self.genomes, results):
             genome.fitness = result.fitness
+            # What an evaluator wants kept with the genome (a champion file shows it).
+            genome.metadata.update(result.info.get("genome_metadata") or {})
         eval_time = time.perf_counter() - start
         self.total_evaluations += len(self.genomes)
         self._update_best()

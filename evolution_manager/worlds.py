@@ -1,0 +1,93 @@
+"""Worlds: the run's world and slightly different ones, to score each genome in several.
+
+A gait that works only in the exact world it was evolved in has learnt the
+simulator, not walking (docs/physics.md, "Physical validity").  With
+``worlds.names`` set, every genome is scored in each listed world and its fitness
+is the worst of those scores (``worlds.combine: worst``) or their mean (``mean``).
+
+Each world is the run's configuration with one change:
+
+- ``default``: none.
+- ``physics_2x``: twice the physics rate (the time-step convergence check).
+- ``friction_low`` / ``friction_high``: ground friction 10 % lower / higher.
+- ``latency``: every target acts one control step later (``sim.action_delay_steps``
+  + 1), as in the realtime mode.
+- ``push``: every episode starts with random joint velocities of standard
+  deviation ``worlds.push_velocity`` rad/s, drawn from the run's seed: the same
+  push for every genome and generation.
+
+Everything is seeded, so a genome's score is a pure function of the genome and
+the configuration.  Both backends score a genome's worlds with these
+configurations and combine them with :func:`combine_world_results`, which keeps
+them bit-identical.  The validity report replays its variants from here too, so
+"twice the physics rate" has one definition.
+"""
+
+from __future__ import annotations
+
+import math
+
+from evolution_manager.run_config import WORLDS, RunConfig, override
+from neat_brain.evaluators import EvalResult
+
+__all__ = ["WORLDS", "world_config", "world_configs", "combine_world_results",
+           "evaluate_in_worlds"]
+FRICTION_CHANGE = 0.10
+
+
+def world_config(config: RunConfig, name: str) -> RunConfig:
+    """Return the run's configuration changed into world ``name`` (one of WORLDS)."""
+    sim = config.sim
+    changes = {
+        "default": {},
+        "physics_2x": {"sim.physics_hz": 2 * sim.physics_hz},
+        "friction_low": {"sim.ground_friction": (1.0 - FRICTION_CHANGE) * sim.ground_friction},
+        "friction_high": {"sim.ground_friction": (1.0 + FRICTION_CHANGE) * sim.ground_friction},
+        "latency": {"sim.action_delay_steps": sim.action_delay_steps + 1},
+        "push": {"episode.start_velocity_noise": config.worlds.push_velocity,
+                 "episode.start_noise_seed": config.seed},
+    }
+    if name not in changes:
+        raise ValueError(f"unknown world {name!r}: one of {', '.join(WORLDS)}")
+    return override(config, **changes[name])
+
+
+def world_configs(config: RunConfig) -> list[tuple[str, RunConfig]]:
+    """(name, configuration) of each world a genome is scored in: the run's one by default."""
+    if not config.worlds.names:
+        return [("default", config)]
+    return [(name, world_config(config, name)) for name in config.worlds.names]
+
+
+def combine_world_results(config: RunConfig, results: list[EvalResult]) -> EvalResult:
+    """One genome's result from its results in ``world_configs(config)``, in that order.
+
+    The fitness is the worst world's (or the mean); the info is the first world's,
+    with every world's fitness under ``worlds`` (also kept in the genome's metadata
+    as ``world_fitness``) and the per-episode counters summed.  A run without
+    ``worlds.names`` gets its one result unchanged.
+    """
+    if not config.worlds.names:
+        return results[0]
+    scores = [r.fitness for r in results]
+    if config.worlds.combine == "worst":
+        fitness = min(scores)
+    else:
+        fitness = math.fsum(scores) / len(scores)
+    by_world = dict(zip(config.worlds.names, scores))
+    info = dict(results[0].info)
+    counters: dict[str, int] = {}
+    for result in results:
+        for key, value in (result.info.get("counters") or {}).items():
+            counters[key] = counters.get(key, 0) + int(value)
+    if counters:
+        info["counters"] = counters
+    info["worlds"] = by_world
+    info["genome_metadata"] = {"world_fitness": by_world}
+    return EvalResult(fitness=fitness, info=info)
+
+
+def evaluate_in_worlds(config: RunConfig, genomes: list, evaluate_in) -> list[EvalResult]:
+    """Score ``genomes`` in every world: ``evaluate_in(world_config, genomes)`` per world."""
+    per_world = [evaluate_in(world, genomes) for _name, world in world_configs(config)]
+    return [combine_world_results(config, list(results)) for results in zip(*per_world)]

@@ -1,0 +1,198 @@
+"""Scoring over several worlds, latency, a start push and the energy term (issue #10, item 6).
+
+Each world is one change to the run's configuration (evolution_manager.worlds); a
+genome's fitness is its worst (or mean) world's; both backends give the same bits.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biped_sim.config import EpisodeConfig, SimConfig
+from biped_sim.episode import EpisodeRunner
+from biped_sim.skeleton import GRAVITY
+from evolution_manager.biped_task import score_summary
+from evolution_manager.run_config import (WORLDS, RunConfig, config_digest, load_run_config,
+                                          override)
+from evolution_manager.validate import SubstepRecorder
+from evolution_manager.worlds import combine_world_results, world_config, world_configs
+from graph_helpers import domain_for
+from msg_config.config import ConfigError
+from neat_brain.checkpoint import CheckpointMismatch, load_checkpoint
+from neat_brain.evaluators import EvalResult
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBE = ROOT / "results" / "probes" / "walker_v2"
+
+
+def swing(step: int, pose: np.ndarray) -> np.ndarray:
+    """Give a fixed open-loop motion: the hips swing in opposition, the knees bend."""
+    phase = math.sin(step / 9.0)
+    targets = pose.copy()
+    targets[[5, 8]] += (0.3 * phase, -0.3 * phase)
+    targets[[6, 9]] += (0.3 * max(phase, 0.0), 0.3 * max(-phase, 0.0))
+    return targets
+
+
+def run_open_loop(runner: EpisodeRunner, steps: int, delay: int = 0):
+    """Observations of ``steps`` swing steps; ``delay`` steps of the standing pose first."""
+    runner.reset()
+    pose = runner.standing_pose
+    sequence = [pose] * delay + [swing(k, pose) for k in range(steps)]
+    observations = []
+    for targets in sequence[:steps]:
+        if runner.done:   # a termination rule (the same in both runs compared)
+            break
+        observations.append(runner.step(targets))
+    return observations
+
+
+# ------------------------------------------------------------------ the worlds
+
+def test_each_world_is_the_run_with_one_change():
+    config = override(RunConfig(), **{"seed": 7, "worlds.push_velocity": 0.3})
+    base = config.to_dict()
+    expected = {"default": {}, "physics_2x": {("sim", "physics_hz"): 1920},
+                "friction_low": {("sim", "ground_friction"): 0.9 * 0.8},
+                "friction_high": {("sim", "ground_friction"): 1.1 * 0.8},
+                "latency": {("sim", "action_delay_steps"): 1},
+                "push": {("episode", "start_velocity_noise"): 0.3,
+                         ("episode", "start_noise_seed"): 7}}
+    assert set(expected) == set(WORLDS)
+    for name, changes in expected.items():
+        changed = world_config(config, name).to_dict()
+        for (section, key), value in changes.items():
+            assert changed[section][key] == pytest.approx(value)
+            changed[section][key] = base[section][key]
+        assert changed == base, name
+    assert [n for n, _ in world_configs(config)] == ["default"]
+    assert world_configs(config)[0][1] is config
+
+
+def test_unknown_or_repeated_worlds_are_refused_naming_the_key(tmp_path):
+    for names in ("[default, moon]", "[push, push]"):
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(f"worlds:\n  names: {names}\n")
+        with pytest.raises(ConfigError) as caught:
+            load_run_config(bad)
+        assert "bad.yaml" in str(caught.value) and "worlds.names" in str(caught.value)
+    with pytest.raises(ConfigError, match="worlds.combine"):
+        override(RunConfig(), **{"worlds.combine": "best"})
+
+
+def test_worst_and_mean_combine_the_worlds_in_order():
+    config = override(RunConfig(), **{"worlds.names": ["default", "latency", "push"]})
+    results = [EvalResult(2.0, {"reason": "fall", "counters": {"dropped_messages": 1}}),
+               EvalResult(0.5, {"reason": "max_steps", "counters": {"dropped_messages": 2}}),
+               EvalResult(1.0, {"reason": "fall"})]
+    worst = combine_world_results(config, results)
+    assert worst.fitness == 0.5 and worst.info["reason"] == "fall"
+    assert worst.info["worlds"] == {"default": 2.0, "latency": 0.5, "push": 1.0}
+    assert worst.info["genome_metadata"] == {"world_fitness": worst.info["worlds"]}
+    assert worst.info["counters"] == {"dropped_messages": 3}
+    mean = combine_world_results(override(config, **{"worlds.combine": "mean"}), results)
+    assert mean.fitness == math.fsum([2.0, 0.5, 1.0]) / 3
+    single = results[:1]
+    assert combine_world_results(RunConfig(), single) is single[0]
+
+
+# --------------------------------------------------------- latency and push
+
+def test_latency_applies_each_target_one_step_late():
+    with EpisodeRunner(sim=SimConfig(action_delay_steps=1)) as late, EpisodeRunner() as now:
+        delayed = run_open_loop(late, 40)
+        by_hand = run_open_loop(now, 40, delay=1)   # the standing pose, then the same targets
+    assert len(delayed) == len(by_hand) > 20
+    for a, b in zip(delayed, by_hand):
+        assert np.array_equal(a.joint_angles, b.joint_angles)
+        assert np.array_equal(a.com, b.com)
+    assert not np.array_equal(delayed[-1].com, run_open_loop(EpisodeRunner(), 40)[-1].com)
+
+
+def test_the_push_is_seeded_the_same_at_every_reset_and_off_by_default():
+    pushed = EpisodeConfig(start_velocity_noise=0.2, start_noise_seed=3)
+    with EpisodeRunner(episode=pushed) as runner, EpisodeRunner() as still:
+        first = runner.reset().joint_velocities.copy()
+        run_open_loop(runner, 20)
+        again = runner.reset().joint_velocities
+        assert np.array_equal(first, again) and 0.05 < np.std(first) < 0.5
+        assert np.all(still.reset().joint_velocities == 0.0)
+    other = EpisodeConfig(start_velocity_noise=0.2, start_noise_seed=4)
+    with EpisodeRunner(episode=other) as runner:
+        assert not np.array_equal(runner.reset().joint_velocities, first)
+
+
+# ------------------------------------------------------------- energy term
+
+def test_positive_work_is_the_sum_of_every_substeps_positive_joint_power():
+    with EpisodeRunner() as runner:
+        recorder = SubstepRecorder(runner.skeleton)
+        runner.substep_observer = recorder
+        run_open_loop(runner, 90)
+        result = runner.result()
+    power = np.asarray(recorder.power).reshape(-1, 11)
+    assert len(power) == result.steps * runner.sim.substeps and result.steps > 30
+    expected = float(np.clip(power, 0.0, None).sum() * recorder.dt)
+    assert result.positive_work == pytest.approx(expected, rel=1e-9) and expected > 1.0
+    assert result.body_weight == pytest.approx(runner.skeleton.total_mass * GRAVITY)
+
+
+def test_the_energy_term_takes_weight_times_work_over_body_weight_off_the_gait_score():
+    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
+               "positive_work": 1471.5, "body_weight": 735.75}   # 2 m of lift
+    gait = override(RunConfig(), **{"fitness.mode": "gait"})
+    costly = override(gait, **{"fitness.energy_weight": 0.25})
+    assert score_summary(summary, costly) == pytest.approx(score_summary(summary, gait) - 0.5)
+    paper = override(RunConfig(), **{"fitness.energy_weight": 0.25})
+    assert score_summary(summary, paper) == 3.2   # the paper's fitness has no energy term
+    old = {k: v for k, v in summary.items() if k not in ("positive_work", "body_weight")}
+    assert score_summary(old, costly) == score_summary(old, gait)
+
+
+# ----------------------------------------------------- runs and checkpoints
+
+def test_new_settings_at_their_defaults_keep_old_checkpoints_resumable():
+    latest = sorted((PROBE / "checkpoints").glob("gen-*.json"))[-1]
+    config = load_run_config(PROBE / "config.yaml")
+    load_checkpoint(latest, config_digest(config))   # CheckpointMismatch if not
+    with pytest.raises(CheckpointMismatch):
+        load_checkpoint(latest, config_digest(override(config, **{"worlds.names": ["push"]})))
+
+
+def test_runs_over_worlds_are_bit_identical_in_process_and_through_the_graph(tmp_path):
+    preset = tmp_path / "worlds.yaml"
+    preset.write_text("extends: quick\nfitness:\n  mode: gait\n  energy_weight: 0.1\n"
+                      "worlds:\n  names: [default, physics_2x, latency, push]\n")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(80)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    common = [sys.executable, "-m", "evolution_manager.evolve", "--output-dir", str(tmp_path),
+              "--config", str(preset), "--population", "12", "--max-steps", "240",
+              "--workers", "2", "--no-render", "--quiet", "--generations", "2"]
+    for name, backend in (("graph", "graph"), ("inproc", "inprocess")):
+        done = subprocess.run(common + ["--name", name, "--backend", backend], env=env,
+                              cwd=ROOT, capture_output=True, text=True, timeout=400)
+        assert done.returncode == 0, done.stdout + done.stderr
+    rows = {name: [json.loads(line) for line in
+                   (tmp_path / name / "stats.jsonl").read_text().splitlines()]
+            for name in ("graph", "inproc")}
+    assert [(r["best_fitness"], r["mean_fitness"]) for r in rows["graph"]] == \
+        [(r["best_fitness"], r["mean_fitness"]) for r in rows["inproc"]]
+    champion = tmp_path / "graph" / "champion.json"
+    assert champion.read_text() == (tmp_path / "inproc" / "champion.json").read_text()
+    data = json.loads(champion.read_text())
+    worlds = data["metadata"]["world_fitness"]
+    assert list(worlds) == ["default", "physics_2x", "latency", "push"]
+    assert data["fitness"] == min(worlds.values())
+    # deploy replays the default world and compares it with that world's score
+    done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--no-render",
+                           "--genome", str(champion), "--timeout", "240"], env=env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=400)
+    assert done.returncode == 0 and "(identical)" in done.stdout, done.stdout + done.stderr
