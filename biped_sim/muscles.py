@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from msg_config.fixed_math import fixed_exp, fixed_exp_array
+
 
 class Muscles:
     """PID state and gains for all joints (arrays in JOINT_NAMES order)."""
@@ -93,8 +95,10 @@ class HillMuscles(Muscles):
         self._eccentric_slope = 1.0 + ECCENTRIC_SLOPE_FACTOR * self.curvature
         self.activation_time = float(hill.activation_time)
         self.deactivation_time = float(hill.deactivation_time)
-        self._rise = 1.0 - np.exp(-self.dt / self.activation_time)
-        self._fall = 1.0 - np.exp(-self.dt / self.deactivation_time)
+        # fixed_exp, not np.exp: numpy's exp kernels (AVX-512, AVX2, plain) differ in
+        # their last bits, and so would every episode on another CPU (test_muscles).
+        self._rise = 1.0 - fixed_exp(-self.dt / self.activation_time)
+        self._fall = 1.0 - fixed_exp(-self.dt / self.deactivation_time)
         # Passive rows: 0 the flexion (upper) limit, pushing back (-); 1 the lower limit (+).
         self._passive_torque = np.vstack([hill.passive_flexion_torque,
                                           hill.passive_extension_torque])
@@ -147,7 +151,7 @@ class HillMuscles(Muscles):
         """Return the passive joint torques at ``angle`` (ligaments near the limits)."""
         exponent = np.minimum(self._passive_scaled_sign * np.asarray(angle, dtype=float)
                               - self._passive_scaled_offset, PASSIVE_EXPONENT_CAP)
-        rows = self._passive_torque * np.exp(exponent)
+        rows = self._passive_torque * fixed_exp_array(exponent)
         return rows[1] - rows[0]
 
 

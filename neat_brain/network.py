@@ -17,9 +17,9 @@ float (IEEE-754 binary64, round to nearest even), and every operation is one
 basic operation (+, -, *, /) done by the interpreter, never by numpy, BLAS or
 libm.  A neuron's net input is summed left to right over its enabled incoming
 connections in ascending innovation number, ``((w1 a1 + w2 a2) + w3 a3) + ...``
-(the bias term is ``w * 1.0 == w``).  The exponential is :func:`fixed_exp`,
-built here from table lookups and basic operations, so the same genome and
-inputs give the same bits on every CPU, whatever its vector features.
+(the bias term is ``w * 1.0 == w``).  The exponential is :func:`fixed_exp`
+(msg_config.fixed_math), built from table lookups and basic operations, so the
+same genome and inputs give the same bits on every CPU, whatever its vector features.
 
 :class:`RecurrentNetwork` compiles one straight-line Python function per
 network (source text made only of validated ints and floats, see
@@ -31,91 +31,26 @@ interpreted reference path with the very same operations runs.
 from __future__ import annotations
 
 import math
-from decimal import Decimal, localcontext
 from functools import lru_cache
 
 import numpy as np
 
+from msg_config.fixed_math import clip_lines, exp_lines, generated_namespace
 from neat_brain.genome import Genome
 from neat_brain.graph import required_nodes, topological_order
 
-# ------------------------------------------------------------------ fixed exp
-#
-# exp(z) = 2**(k / N) * exp(r), k = round(z N / ln 2), |r| <= ln2 / (2N) (+ tiny)
-#        = 2**(k >> 8) * T[k & 255] * (1 + r q(r)),  N = 256,
-# T[j] = 2**(j / N) correctly rounded, q(r) = 1 + r/2 + r^2/6 + r^3/24 (Taylor, so
-# the truncation error is below r^5/120 < 4e-17 relative), r = z - k C_HI - k C_LO
-# (Cody-Waite: C_HI holds the top 32 bits of ln2/N, so k C_HI is exact for |k| < 2^21
-# and z - k C_HI is exact by Sterbenz's lemma).  The argument is clipped to
-# [-EXP_LIMIT, EXP_LIMIT], inside which 2**(k >> 8) stays normal: no overflow,
-# no subnormal rounding.  Error: the table's rounding (<= 0.5 ulp of T, up to 1 ulp of
-# a result just below a power of two) plus the last addition's (0.5 ulp): <= 1.5 ulp
-# of the exact value (measured 1.27 at worst); test/test_phenotype_determinism.py
-# checks <= 1.5 ulp against 50-digit values and <= 2 ulp against math.exp.
-
-EXP_LIMIT = 700.0
 COMPILE_AFTER = 64                # steps interpreted before a network is compiled
-_BITS = 8
-_N = 1 << _BITS
-_BIAS = 1024                      # 2**k is _POW2[k + _BIAS]
-_MAGIC = 6755399441055744.0       # 1.5 * 2**52: (t + M) - M rounds |t| < 2**51 to an int
-
-
-def _decimal_constants() -> tuple[tuple[float, ...], float, float, float]:
-    """T[j] = 2**(j/N) correctly rounded, N/ln2, and the split ln2/N = C_HI + C_LO.
-
-    Computed with :mod:`decimal` (integer arithmetic, the same on every
-    platform) at 40 digits, then rounded once to float.
-    """
-    with localcontext() as ctx:
-        ctx.prec = 40
-        ln2 = Decimal(2).ln()
-        coarse = [(Decimal(a * 16) / _N * ln2).exp() for a in range(16)]
-        fine = [(Decimal(b) / _N * ln2).exp() for b in range(16)]
-        table = tuple(float(coarse[j >> 4] * fine[j & 15]) for j in range(_N))
-        step = ln2 / _N
-        hi = math.ldexp(float(int(step * (1 << 40))), -40)   # 32 significant bits
-        lo = float(step - Decimal(hi))
-        return table, float(_N / ln2), hi, lo
-
-
-_TABLE, _INV_STEP, _STEP_HI, _STEP_LO = _decimal_constants()
-_POW2 = tuple(math.ldexp(1.0, k - _BIAS) for k in range(2 * _BIAS))
-_C3 = 1.0 / 6.0
-_C4 = 1.0 / 24.0
-
-
-def _exp_lines(z: str, out: str) -> list[str]:
-    """Source lines computing ``out = exp(z)`` (z a float local, already clipped).
-
-    The single definition of the arithmetic: :func:`fixed_exp`, the sigmoid and
-    every compiled network step are built from these lines.
-    """
-    return [
-        f"kf = ({z} * {_INV_STEP!r} + {_MAGIC!r}) - {_MAGIC!r}",
-        f"r = ({z} - kf * {_STEP_HI!r}) - kf * {_STEP_LO!r}",
-        f"k = _floor(kf + {float(_BIAS * _N)!r})",
-        f"t = _T[k & {_N - 1}]",
-        f"{out} = (t + t * (r * (1.0 + r * (0.5 + r * ({_C3!r} + r * {_C4!r}))))) "
-        f"* _P[k >> {_BITS}]",
-    ]
-
-
-def _clip_lines(z: str) -> list[str]:
-    """Source lines clipping ``z`` to [-EXP_LIMIT, EXP_LIMIT] (NaN passes through)."""
-    return [f"if {z} > {EXP_LIMIT!r}:", f"    {z} = {EXP_LIMIT!r}",
-            f"elif {z} < {-EXP_LIMIT!r}:", f"    {z} = {-EXP_LIMIT!r}"]
 
 
 @lru_cache(maxsize=None)
 def _sigmoid_lines(z: str, out: str) -> tuple[str, ...]:
     """Source lines for ``out = 1 / (1 + exp(z))`` where ``z = -a * net``."""
-    return (*_clip_lines(z), *_exp_lines(z, "e"), f"{out} = 1.0 / (1.0 + e)")
+    return (*clip_lines(z), *exp_lines(z, "e"), f"{out} = 1.0 / (1.0 + e)")
 
 
 def _namespace() -> dict:
-    """Globals of generated code: the tables, math.floor (exact) and numpy's ndarray."""
-    return {"_T": _TABLE, "_P": _POW2, "_floor": math.floor, "_ndarray": np.ndarray}
+    """Globals of generated code: the exp tables, math.floor (exact) and numpy's ndarray."""
+    return {**generated_namespace(), "_ndarray": np.ndarray}
 
 
 def _compile_function(source: str, name: str):
@@ -126,29 +61,14 @@ def _compile_function(source: str, name: str):
 
 
 def _scalar_source() -> str:
-    """Source of the two interpreted kernels: ``_exp(z)`` and ``_sigmoid_z(z)``."""
-    exp_body = ["if z != z:", "    return z", *_clip_lines("z"), *_exp_lines("z", "e"),
-                "return e"]
+    """Source of the interpreted sigmoid kernel ``_sigmoid_z(z)``."""
     sig_body = ["if z != z:", "    return z", *_sigmoid_lines("z", "y"), "return y"]
-    return "\n".join(["def _exp(z):", *("    " + line for line in exp_body),
-                      "def _sigmoid_z(z):", *("    " + line for line in sig_body)]) + "\n"
+    return "\n".join(["def _sigmoid_z(z):", *("    " + line for line in sig_body)]) + "\n"
 
 
 _SCALAR = _namespace()
 exec(compile(_scalar_source(), "<neat_brain.network:kernels>", "exec"), _SCALAR)  # noqa: S102
-_exp_kernel = _SCALAR["_exp"]
 _sigmoid_z = _SCALAR["_sigmoid_z"]
-
-
-def fixed_exp(x: float) -> float:
-    """exp(x) from basic IEEE operations only, the same bits on every platform.
-
-    ``x`` is clipped to [-EXP_LIMIT, EXP_LIMIT] (so the result is always a
-    normal float; exp(-700) ~ 9.9e-305, exp(700) ~ 1.0e304); NaN gives NaN.
-    Error: at most 1.5 ulp of the exact value inside that range (2 ulp of
-    ``math.exp``); see docs/neat.md, "Phenotype arithmetic".
-    """
-    return _exp_kernel(float(x))
 
 
 def steepened_sigmoid(x, slope: float):

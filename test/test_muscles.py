@@ -1,6 +1,9 @@
 """Muscle models: pid_v1 is the paper's PID bit for bit; hill adds activation, Hill, ligaments."""
 
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +19,7 @@ from evolution_manager.run_config import load_run_config
 from msg_config.config import ConfigError, from_mapping
 from msg_config.interface import JOINT_NAMES
 
+ROOT = Path(__file__).resolve().parent.parent
 DT = 1.0 / 240
 N = len(JOINT_NAMES)
 
@@ -218,3 +222,45 @@ def test_hill_needs_a_hill_section_and_a_known_model_name(tmp_path):
     with pytest.raises(ConfigError) as info:
         from_mapping(SimConfig, {"muscle_model": "hull"}, source="run.yaml", prefix="sim")
     assert info.value.key == "sim.muscle_model" and "run.yaml" in str(info.value)
+
+
+HILL_PROBE = """
+import hashlib, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from biped_sim.config import EpisodeConfig
+from biped_sim.episode import EpisodeRunner
+from numpy._core import _multiarray_umath as umath
+runner = EpisodeRunner(episode=EpisodeConfig().only_rules())   # v2: hill muscles, 960 Hz
+runner.reset()
+digest = hashlib.sha256()
+swing = np.array([0, 0, 0, 0, 0, 1, 1, 0, -1, 0, 0.0])
+for step in range(120):
+    obs = runner.step(runner.standing_pose + 0.3 * np.sin(step / 7.0) * swing)
+    digest.update(obs.joint_angles.tobytes() + runner.muscles.torque.tobytes())
+print(digest.hexdigest(), sorted(f for f in umath.__cpu_dispatch__ if umath.__cpu_features__[f]))
+"""
+
+
+def _hill_probe(**env_changes) -> tuple[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
+    env.update(env_changes)
+    done = subprocess.run([sys.executable, "-c", HILL_PROBE, str(ROOT)], env=env,
+                          capture_output=True, text=True, timeout=300, check=True)
+    digest, features = done.stdout.strip().splitlines()[-1].split(" ", 1)
+    return digest, features
+
+
+def test_hill_episodes_have_the_same_bits_without_numpy_simd_kernels():
+    """np.exp's kernels differ by CPU feature; the muscles use fixed_exp, so no bit moves."""
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:
+        from numpy.core import _multiarray_umath as umath
+    features = [f for f in umath.__cpu_dispatch__ if umath.__cpu_features__.get(f)]
+    if not features:
+        pytest.skip("this CPU has none of numpy's dispatched SIMD targets")
+    default, _ = _hill_probe()
+    plain, left_on = _hill_probe(NPY_DISABLE_CPU_FEATURES=" ".join(features))
+    assert left_on == "[]"   # the setting took effect
+    assert plain == default

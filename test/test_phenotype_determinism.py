@@ -25,8 +25,10 @@ if str(ROOT) not in sys.path:
 
 from neat_brain import network  # noqa: E402
 from neat_brain.genome import ConnectionGene, Genome, load_genome  # noqa: E402
-from neat_brain.network import (EXP_LIMIT, FeedForwardNetwork, RecurrentNetwork,  # noqa: E402
-                                fixed_exp, steepened_sigmoid)
+from msg_config import fixed_math  # noqa: E402
+from msg_config.fixed_math import EXP_LIMIT, fixed_exp  # noqa: E402
+from neat_brain.network import (FeedForwardNetwork, RecurrentNetwork,  # noqa: E402
+                                steepened_sigmoid)
 
 WALKER = ROOT / "neat_brain" / "champions" / "walker.json"
 EXP_ULP_EXACT = 1.5       # documented bound against the exact value
@@ -83,16 +85,26 @@ def test_fixed_exp_clips_and_propagates_nan():
     assert type(fixed_exp(np.float64(1.0))) is float
 
 
+def test_fixed_exp_array_gives_fixed_exps_bits_element_by_element():
+    xs = wide_arguments() + [1e6, -1e6, math.inf, -math.inf, math.nan, -30.0, 5.0]
+    got = fixed_math.fixed_exp_array(np.array(xs))
+    want = [fixed_exp(x) for x in xs]
+    assert [math.isnan(v) for v in got.tolist()] == [math.isnan(v) for v in want]
+    assert all(a == b for a, b in zip(got.tolist(), want) if not math.isnan(b))
+    grid = np.linspace(-40.0, 6.0, 22).reshape(2, 11)   # the passive torques' shape
+    assert fixed_math.fixed_exp_array(grid).shape == (2, 11)
+
+
 def test_table_is_correctly_rounded():
     with localcontext() as ctx:
         ctx.prec = 60
         ln2 = Decimal(2).ln()
-        for j, value in enumerate(network._TABLE):
+        for j, value in enumerate(fixed_math._TABLE):
             assert value == float((Decimal(j) / 256 * ln2).exp()), j
     # the Cody-Waite split: C_HI has at most 32 significant bits, C_HI + C_LO ~ ln2/256
-    mantissa, _ = math.frexp(network._STEP_HI)
+    mantissa, _ = math.frexp(fixed_math._STEP_HI)
     assert (mantissa * 2 ** 32).is_integer()
-    assert abs(network._STEP_HI + network._STEP_LO - math.log(2) / 256) < 1e-18
+    assert abs(fixed_math._STEP_HI + fixed_math._STEP_LO - math.log(2) / 256) < 1e-18
 
 
 def test_sigmoid_scalar_array_and_extremes():
