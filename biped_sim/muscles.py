@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from msg_config.fixed_math import fixed_exp, fixed_exp_array
+from msg_config.fixed_math import fixed_exp
 
 
 class Muscles:
@@ -54,6 +54,9 @@ MUSCLE_MODELS = ("pid_v1", "hill")
 # The passive torque's exponent is capped at this many e-folds past a limit (only
 # a guard against overflow: the joint limit stops the joint long before).
 PASSIVE_EXPONENT_CAP = 5.0
+# Below this exponent a passive torque is exactly 0 (e^-12 = 6e-6 of k_e or k_f, whose
+# largest is 11 N m: under 7e-5 N m, against muscle torques of tens to hundreds).
+PASSIVE_NEGLIGIBLE_EXPONENT = -12.0
 # Geyer & Herr's eccentric branch: slope at zero speed (N - 1)(1 + 7.56 K).
 ECCENTRIC_SLOPE_FACTOR = 7.56
 
@@ -148,10 +151,17 @@ class HillMuscles(Muscles):
         return self._factor(np.asarray(velocity, dtype=float))
 
     def passive(self, angle) -> np.ndarray:
-        """Return the passive joint torques at ``angle`` (ligaments near the limits)."""
+        """Return the passive joint torques at ``angle`` (ligaments near the limits).
+
+        A side whose exponent is below PASSIVE_NEGLIGIBLE_EXPONENT (e^-12: under 7e-5
+        N m) gives exactly 0; the others take :func:`fixed_exp` (the same bits on every
+        CPU, unlike np.exp), one float at a time: most sides are far from their limits.
+        """
         exponent = np.minimum(self._passive_scaled_sign * np.asarray(angle, dtype=float)
                               - self._passive_scaled_offset, PASSIVE_EXPONENT_CAP)
-        rows = self._passive_torque * fixed_exp_array(exponent)
+        factors = [fixed_exp(e) if e > PASSIVE_NEGLIGIBLE_EXPONENT else 0.0
+                   for e in exponent.ravel().tolist()]
+        rows = self._passive_torque * np.array(factors).reshape(exponent.shape)
         return rows[1] - rows[0]
 
 

@@ -3,11 +3,10 @@
 numpy's ``np.exp`` and glibc's ``exp`` pick their kernels by CPU feature (AVX-512,
 AVX2, FMA), and their last bits differ between kernels; a simulation that calls
 them is bit-reproducible only on the same kind of CPU.  :func:`fixed_exp` (one
-float, CPython arithmetic) and :func:`fixed_exp_array` (numpy, elementwise) are
-built from table lookups and IEEE-exact basic operations only, the same
-operations in the same order, so both give the same bits everywhere.  Used by the
-networks (neat_brain.network: every sigmoid) and the muscles (biped_sim.muscles:
-activation rates, passive torques).  Details and error bounds: docs/neat.md,
+float, CPython arithmetic) is built from table lookups and IEEE-exact basic
+operations only, so it gives the same bits everywhere.  Used by the networks
+(neat_brain.network: every sigmoid, also compiled from :func:`exp_lines`) and the
+muscles (biped_sim.muscles: activation rates, passive torques).  Details and error bounds: docs/neat.md,
 "Phenotype arithmetic".
 """
 
@@ -15,8 +14,6 @@ from __future__ import annotations
 
 import math
 from decimal import Decimal, localcontext
-
-import numpy as np
 
 # ------------------------------------------------------------------ fixed exp
 #
@@ -31,8 +28,6 @@ import numpy as np
 # a result just below a power of two) plus the last addition's (0.5 ulp): <= 1.5 ulp
 # of the exact value (measured 1.27 at worst); test/test_phenotype_determinism.py
 # checks <= 1.5 ulp against 50-digit values and <= 2 ulp against math.exp.
-# fixed_exp_array does the same operations elementwise in numpy: its basic
-# operations are IEEE-exact whatever SIMD kernel runs them, so the bits match.
 
 EXP_LIMIT = 700.0
 _BITS = 8
@@ -70,7 +65,7 @@ def exp_lines(z: str, out: str) -> list[str]:
 
     The single definition of the arithmetic: :func:`fixed_exp`, the networks'
     sigmoid and every compiled network step (neat_brain.network) are built from
-    these lines; :func:`fixed_exp_array` spells the same operations in numpy.
+    these lines.
     """
     return [
         f"kf = ({z} * {_INV_STEP!r} + {_MAGIC!r}) - {_MAGIC!r}",
@@ -102,8 +97,6 @@ def _scalar_kernel():
 
 
 _exp_kernel = _scalar_kernel()
-_TABLE_ARRAY = np.array(_TABLE)
-_POW2_ARRAY = np.array(_POW2)
 
 
 def fixed_exp(x: float) -> float:
@@ -115,23 +108,3 @@ def fixed_exp(x: float) -> float:
     ``math.exp``); see docs/neat.md, "Phenotype arithmetic".
     """
     return _exp_kernel(float(x))
-
-
-def fixed_exp_array(x) -> np.ndarray:
-    """Elementwise :func:`fixed_exp` of a float64 array: the very same bits, element by element.
-
-    The same clip, Cody-Waite reduction, table lookups and polynomial as
-    :func:`exp_lines`, each a numpy ufunc of one basic operation (IEEE-exact in
-    any SIMD kernel; numpy never fuses a multiply and an add).  NaN gives NaN.
-    """
-    z = np.asarray(x, dtype=np.float64)
-    nan = np.isnan(z)
-    if nan.any():
-        z = np.where(nan, 0.0, z)
-    z = np.minimum(np.maximum(z, -EXP_LIMIT), EXP_LIMIT)
-    kf = (z * _INV_STEP + _MAGIC) - _MAGIC
-    r = (z - kf * _STEP_HI) - kf * _STEP_LO
-    k = np.floor(kf + float(_BIAS * _N)).astype(np.int64)
-    t = _TABLE_ARRAY[k & (_N - 1)]
-    out = (t + t * (r * (1.0 + r * (0.5 + r * (_C3 + r * _C4))))) * _POW2_ARRAY[k >> _BITS]
-    return np.where(nan, np.nan, out) if nan.any() else out

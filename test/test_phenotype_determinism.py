@@ -85,16 +85,6 @@ def test_fixed_exp_clips_and_propagates_nan():
     assert type(fixed_exp(np.float64(1.0))) is float
 
 
-def test_fixed_exp_array_gives_fixed_exps_bits_element_by_element():
-    xs = wide_arguments() + [1e6, -1e6, math.inf, -math.inf, math.nan, -30.0, 5.0]
-    got = fixed_math.fixed_exp_array(np.array(xs))
-    want = [fixed_exp(x) for x in xs]
-    assert [math.isnan(v) for v in got.tolist()] == [math.isnan(v) for v in want]
-    assert all(a == b for a, b in zip(got.tolist(), want) if not math.isnan(b))
-    grid = np.linspace(-40.0, 6.0, 22).reshape(2, 11)   # the passive torques' shape
-    assert fixed_math.fixed_exp_array(grid).shape == (2, 11)
-
-
 def test_table_is_correctly_rounded():
     with localcontext() as ctx:
         ctx.prec = 60
