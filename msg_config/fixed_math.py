@@ -6,8 +6,8 @@ them is bit-reproducible only on the same kind of CPU.  :func:`fixed_exp` (one
 float, CPython arithmetic) is built from table lookups and IEEE-exact basic
 operations only, so it gives the same bits everywhere.  Used by the networks
 (neat_brain.network: every sigmoid, also compiled from :func:`exp_lines`) and the
-muscles (biped_sim.muscles: activation rates, passive torques).  Details and error bounds: docs/neat.md,
-"Phenotype arithmetic".
+muscles (biped_sim.muscles: activation rates, passive torques).  Details and error
+bounds: docs/neat.md, "Phenotype arithmetic".
 """
 
 from __future__ import annotations
