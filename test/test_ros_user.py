@@ -254,6 +254,33 @@ def test_dropped_messages_are_counted_per_episode(context, monkeypatch):
         sim.destroy_node()
 
 
+def test_lockstep_resends_only_a_stalled_observation_and_says_so_once(context, monkeypatch):
+    from biped_sim.node import RESENDS_BEFORE_WARNING
+    sim = SimNode(context=context, parameter_overrides=[Parameter("autostart", value=False)])
+    try:
+        sent, said = [], Recorder()
+        monkeypatch.setattr(sim.pub_inputs, "publish", sent.append)
+        monkeypatch.setattr(sim, "get_logger", lambda: said)
+        episode = sim.start_episode()
+        assert len(sent) == 1
+        sim._resend_pending()          # the step was taken since the last tick: no re-send
+        assert len(sent) == 1
+        sim._resend_pending()          # a whole period unanswered: re-sent, the same tag
+        assert len(sent) == 2 and ros_contract.array_tag(sent[-1]) == (episode, 0)
+        stand = list(sim.runner.standing_pose)
+        sim._on_targets(ros_contract.lockstep_array(stand, episode, 0))   # answered
+        assert len(sent) == 3
+        sim._resend_pending()          # progress since the last tick: nothing re-sent
+        assert len(sent) == 3
+        for _ in range(RESENDS_BEFORE_WARNING + 5):
+            sim._resend_pending()
+        waits = [t for t in said.said["warning"] if "has waited at step 1" in t]
+        assert len(waits) == 1 and "biped/target_angles" in waits[0]
+        assert len(sent) == 3 + RESENDS_BEFORE_WARNING + 5
+    finally:
+        sim.destroy_node()
+
+
 # ------------------------------------------------------------------------- realtime
 
 def test_realtime_observations_carry_realtime_labels_and_the_brain_answers_each(context,
