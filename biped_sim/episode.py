@@ -261,7 +261,7 @@ class EpisodeRunner:
         return Observation(
             step=self.step_count, time=self.step_count * self.control_dt, flags=flags,
             inputs=inputs, joint_angles=sk.q, joint_velocities=sk.qd,
-            joint_torques=self.muscles.torque.copy(), body_positions=positions, com=com,
+            joint_torques=self.muscles.torque, body_positions=positions, com=com,
             torso_pitch=float(sk.root_q[2]), feet_x=positions[self._feet, 0] - self._start_feet_x)
 
     def _foot_flags(self, contacts: set[int], loads: dict | None) -> np.ndarray:

@@ -14,8 +14,20 @@ import numpy as np
 from msg_config.fixed_math import fixed_exp
 
 
+def _floats(values):
+    """Return an array's values as a list of floats; a list or tuple (PyBullet's) as it is."""
+    return values.tolist() if isinstance(values, np.ndarray) else values
+
+
 class Muscles:
-    """PID state and gains for all joints (arrays in JOINT_NAMES order)."""
+    """PID state and gains for all joints (arrays in JOINT_NAMES order).
+
+    Computed joint by joint in Python floats: at 11 joints a numpy call's overhead
+    (about 0.5 us) was the whole cost.  Each operation is the one numpy's elementwise
+    version did, in the same order (``np.maximum(x, lo)`` is ``lo if x < lo else x``:
+    the same result for every float, NaN and signed zeros included), so the bits
+    are those of the vectorised law (the v1 replays in test_results pin them).
+    """
 
     def __init__(self, kp, ki, kd, strength, dt: float, integral_limit: float = 0.5):
         self.kp = np.asarray(kp, dtype=float).copy()
@@ -29,24 +41,51 @@ class Muscles:
         self._high = integral_limit * self.strength
         self._low = -self._high
         self._weakest = -self.strength
+        self._gains = tuple(zip(*(a.tolist() for a in (
+            self.kp, self._ki_dt, self.kd, self._low, self._high, self._weakest,
+            self.strength))))
         self.reset()
 
     def reset(self) -> None:
-        self.integral_torque = np.zeros_like(self.kp)
-        self.torque = np.zeros_like(self.kp)
+        self._integral = [0.0] * len(self._gains)
+        self._torque = [0.0] * len(self._gains)
 
-    def compute(self, target: np.ndarray, angle, velocity) -> np.ndarray:
-        """Torques for one substep; also kept in ``self.torque``.
+    @property
+    def integral_torque(self) -> np.ndarray:
+        """Return the PID integrals in torque units (N m), a copy."""
+        return np.array(self._integral)
 
-        At 11 joints numpy's per-call overhead is the whole cost, so this uses few
-        calls and np.minimum/np.maximum (0.5 us each) instead of np.clip (2.6 us).
-        """
-        error = target - angle
-        self.integral_torque = np.minimum(
-            np.maximum(self.integral_torque + self._ki_dt * error, self._low), self._high)
-        raw = self.kp * error + self.integral_torque - self.kd * velocity
-        self.torque = np.minimum(np.maximum(raw, self._weakest), self.strength)
-        return self.torque
+    @integral_torque.setter
+    def integral_torque(self, values) -> None:
+        self._integral = _floats(values)
+
+    @property
+    def torque(self) -> np.ndarray:
+        """Return the torques of the last substep (N m), a copy."""
+        return np.array(self._torque)
+
+    def compute(self, target, angle, velocity) -> np.ndarray:
+        """Return the torques for one substep as an array (also kept in ``torque``)."""
+        return np.array(self.compute_list(target, angle, velocity))
+
+    def compute_list(self, target, angle, velocity) -> list[float]:
+        """Return the torques for one substep as a list of floats (the skeleton's path)."""
+        self._torque = self._servo(_floats(target), _floats(angle), _floats(velocity))
+        return self._torque
+
+    def _servo(self, target: list, angle: list, velocity: list) -> list[float]:
+        """Return the torque-limited PID, with its clamped integral, joint by joint."""
+        integral, out = self._integral, []
+        for j, (kp, ki_dt, kd, low, high, weakest, strongest) in enumerate(self._gains):
+            error = target[j] - angle[j]
+            held = integral[j] + ki_dt * error
+            held = low if held < low else held
+            held = high if held > high else held
+            integral[j] = held
+            raw = kp * error + held - kd * velocity[j]
+            raw = weakest if raw < weakest else raw
+            out.append(strongest if raw > strongest else raw)
+        return out
 
 
 # Muscle models a SimConfig can name; "pid_v1" is the paper's PID torque, unchanged.
@@ -61,10 +100,32 @@ PASSIVE_NEGLIGIBLE_EXPONENT = -12.0
 ECCENTRIC_SLOPE_FACTOR = 7.56
 
 
+def torque_velocity_factor(speed: float, slope: float, curvature: float,
+                           plateau_gain: float) -> float:
+    """Return one muscle's torque-velocity factor at ``speed`` (+ = shortening, 1 = maximum).
+
+    Concentric branch (1 at zero speed, 0 from the maximum speed on) plus the
+    eccentric branch minus 1, (E - 1) x / (x - 1) with x = slope * min(speed, 0):
+    one of the two terms is exact.
+    """
+    shortening = 0.0 if speed < 0.0 else speed
+    shortening = 1.0 if shortening > 1.0 else shortening
+    stretch = slope * (0.0 if speed > 0.0 else speed)     # <= 0
+    return ((1.0 - shortening) / (1.0 + curvature * shortening)
+            + plateau_gain * stretch / (stretch - 1.0))
+
+
+def passive_side(rate_sign: float, rate_offset: float, torque: float, angle: float) -> float:
+    """Return one side's passive torque magnitude: k exp(min(c (s q - q0), cap)), 0 if tiny."""
+    exponent = rate_sign * angle - rate_offset
+    exponent = PASSIVE_EXPONENT_CAP if exponent > PASSIVE_EXPONENT_CAP else exponent
+    return torque * (fixed_exp(exponent) if exponent > PASSIVE_NEGLIGIBLE_EXPONENT else 0.0)
+
+
 class HillMuscles(Muscles):
     """The PID as a servo, then per joint a flexor and an extensor between command and joint.
 
-    Per substep (rows: 0 flexor, 1 extensor; all elementwise on (2, 11) arrays):
+    Per substep (rows: 0 flexor, 1 extensor; per joint):
 
     * command ``u`` = the PID torque (the paper's law and gains, clamped to the larger
       of ``strength`` and the stronger direction's peak);
@@ -76,7 +137,11 @@ class HillMuscles(Muscles):
       ``E - (E - 1) / (1 + (1 + 7.56 K) |s|)`` lengthening (plateau ``E``);
     * passive: ``k_e exp(c_e (q_e - q)) - k_f exp(c_f (q - q_f))``, q_e and q_f near
       the extension and flexion limits (ligaments and tissue, Riener & Edrich 1999);
+      a side below ``PASSIVE_NEGLIGIBLE_EXPONENT`` is 0;
     * joint torque = ``a_f T_f f(s_f) - a_e T_e f(s_e) + passive``.
+
+    The exponentials are :func:`msg_config.fixed_math.fixed_exp` (numpy's ``exp``
+    picks its kernel, and its last bits, by CPU feature).
     """
 
     def __init__(self, kp, ki, kd, strength, dt: float, integral_limit: float, hill):
@@ -89,8 +154,8 @@ class HillMuscles(Muscles):
         self.peak = peak
         safe = np.where(self.peak > 0, self.peak, 1.0)
         # Signed so that one multiply gives both rows' excitations from the command.
-        self._excitation_gain = sign * np.where(self.peak > 0, 1.0 / safe, 0.0)
-        self._speed_gain = sign / np.vstack([hill.flexion_speed, hill.extension_speed])
+        excitation_gain = sign * np.where(self.peak > 0, 1.0 / safe, 0.0)
+        speed_gain = sign / np.vstack([hill.flexion_speed, hill.extension_speed])
         half = np.vstack([hill.flexion_half, hill.extension_half])
         self.curvature = 1.0 / half - 2.0      # (1 - 1/2) / (1 + K/2) = half
         self.plateau = float(hill.eccentric_plateau)
@@ -103,66 +168,69 @@ class HillMuscles(Muscles):
         self._rise = 1.0 - fixed_exp(-self.dt / self.activation_time)
         self._fall = 1.0 - fixed_exp(-self.dt / self.deactivation_time)
         # Passive rows: 0 the flexion (upper) limit, pushing back (-); 1 the lower limit (+).
-        self._passive_torque = np.vstack([hill.passive_flexion_torque,
-                                          hill.passive_extension_torque])
-        self._passive_rate = np.vstack([hill.passive_flexion_stiffness,
-                                        hill.passive_extension_stiffness])
-        self._passive_offset = np.vstack([hill.passive_flexion_angle,
-                                          -hill.passive_extension_angle])
-        self._passive_scaled_offset = self._passive_rate * self._passive_offset
-        self._passive_scaled_sign = self._passive_rate * sign
+        passive_torque = np.vstack([hill.passive_flexion_torque, hill.passive_extension_torque])
+        rate = np.vstack([hill.passive_flexion_stiffness, hill.passive_extension_stiffness])
+        offset = np.vstack([hill.passive_flexion_angle, -hill.passive_extension_angle])
+        # Per joint, per row (flexor, extensor): the constants of one muscle.
+        columns = [np.asarray(a).T.tolist() for a in (
+            excitation_gain, speed_gain, self._eccentric_slope, self.curvature, self.peak,
+            rate * sign, rate * offset, passive_torque)]
+        self._muscles = tuple(tuple(tuple(c[j][row] for c in columns) for row in (0, 1))
+                              for j in range(self.kp.size))
 
     def reset(self) -> None:
         """Zero the PID integral, the activations and the torque."""
         super().reset()
-        self.command = np.zeros_like(self.kp)
-        self.activation = np.zeros((2, self.kp.size))
-        self.active_torque = np.zeros((2, self.kp.size))
-        self.passive_torque = np.zeros_like(self.kp)
+        n = len(self._gains)
+        self._command = [0.0] * n
+        self._activation = [[0.0] * n, [0.0] * n]
+        self._active = [[0.0] * n, [0.0] * n]
+        self._passive = [0.0] * n
 
-    def compute(self, target: np.ndarray, angle, velocity) -> np.ndarray:
-        """Return the joint torques of one substep; also kept in ``self.torque``.
+    command = property(lambda self: np.array(self._command),
+                       doc="the servo's command of the last substep (N m), a copy")
+    activation = property(lambda self: np.array(self._activation),
+                          doc="(2, n) activations of flexors and extensors, a copy")
+    active_torque = property(lambda self: np.array(self._active),
+                             doc="(2, n) active torque magnitudes of the last substep, a copy")
+    passive_torque = property(lambda self: np.array(self._passive),
+                              doc="passive joint torques of the last substep (N m), a copy")
 
-        Written out in one function with few numpy calls: at this size each call's
-        overhead (about 0.5 us) is the whole cost.
-        """
-        angle, velocity = np.array(angle, dtype=float), np.array(velocity, dtype=float)
-        self.command = command = Muscles.compute(self, target, angle, velocity)
-        excitation = np.minimum(np.maximum(command * self._excitation_gain, 0.0), 1.0)
-        activation = self.activation
-        rate = np.where(excitation > activation, self._rise, self._fall)
-        self.activation = activation = activation + rate * (excitation - activation)
-        self.active_torque = active = activation * self.peak * self._factor(velocity)
-        self.passive_torque = passive = self.passive(angle)
-        self.torque = active[0] - active[1] + passive
-        return self.torque
-
-    def _factor(self, velocity: np.ndarray) -> np.ndarray:
-        speed = self._speed_gain * velocity      # + = shortening, 1 = the maximum speed
-        shortening = np.minimum(np.maximum(speed, 0.0), 1.0)
-        stretch = self._eccentric_slope * np.minimum(speed, 0.0)     # <= 0
-        # Concentric branch (1 at zero speed, 0 from the maximum speed on) plus the
-        # eccentric branch minus 1, (E - 1) x / (x - 1): one of the two terms is exact.
-        return ((1.0 - shortening) / (1.0 + self.curvature * shortening)
-                + self._plateau_gain * stretch / (stretch - 1.0))
+    def compute_list(self, target, angle, velocity) -> list[float]:
+        """Return the joint torques of one substep as floats; also kept in ``torque``."""
+        angle, velocity = _floats(angle), _floats(velocity)
+        self._command = command = self._servo(_floats(target), angle, velocity)
+        rise, fall, gain = self._rise, self._fall, self._plateau_gain
+        out, activation, active = [], self._activation, self._active
+        for j, muscles in enumerate(self._muscles):
+            u, q, qd, side = command[j], angle[j], velocity[j], [0.0, 0.0]
+            for row, (excite, speed, slope, curvature, peak, _, _, _) in enumerate(muscles):
+                e = u * excite
+                e = 0.0 if e < 0.0 else e
+                e = 1.0 if e > 1.0 else e
+                a = activation[row][j]
+                a = a + (rise if e > a else fall) * (e - a)
+                activation[row][j] = a
+                side[row] = active[row][j] = a * peak * torque_velocity_factor(
+                    speed * qd, slope, curvature, gain)
+            passive = (passive_side(*muscles[1][5:], q) - passive_side(*muscles[0][5:], q))
+            self._passive[j] = passive
+            out.append(side[0] - side[1] + passive)
+        self._torque = out
+        return out
 
     def torque_velocity(self, velocity) -> np.ndarray:
         """Return the (2, n) torque-velocity factors of flexors and extensors at ``velocity``."""
-        return self._factor(np.asarray(velocity, dtype=float))
+        qd = _floats(np.asarray(velocity, dtype=float).reshape(-1))
+        return np.array([[torque_velocity_factor(m[row][1] * v, m[row][2], m[row][3],
+                                                 self._plateau_gain)
+                          for m, v in zip(self._muscles, qd)] for row in (0, 1)])
 
     def passive(self, angle) -> np.ndarray:
-        """Return the passive joint torques at ``angle`` (ligaments near the limits).
-
-        A side whose exponent is below PASSIVE_NEGLIGIBLE_EXPONENT (e^-12: under 7e-5
-        N m) gives exactly 0; the others take :func:`fixed_exp` (the same bits on every
-        CPU, unlike np.exp), one float at a time: most sides are far from their limits.
-        """
-        exponent = np.minimum(self._passive_scaled_sign * np.asarray(angle, dtype=float)
-                              - self._passive_scaled_offset, PASSIVE_EXPONENT_CAP)
-        factors = [fixed_exp(e) if e > PASSIVE_NEGLIGIBLE_EXPONENT else 0.0
-                   for e in exponent.ravel().tolist()]
-        rows = self._passive_torque * np.array(factors).reshape(exponent.shape)
-        return rows[1] - rows[0]
+        """Return the passive joint torques at ``angle`` (ligaments near the limits)."""
+        q = _floats(np.asarray(angle, dtype=float).reshape(-1))
+        return np.array([passive_side(*m[1][5:], a) - passive_side(*m[0][5:], a)
+                         for m, a in zip(self._muscles, q)])
 
 
 def make_muscles(kind: str, model, dt: float) -> Muscles:

@@ -357,17 +357,16 @@ class Skeleton:
         work, forces = 0.0, None
         for k in range(self.substeps):
             if k:
-                # Tuples go straight into the numpy PID (no array building here).
+                # Tuples go straight into the muscle law (no array building here).
                 q, qd, _, _ = zip(*p.getJointStates(robot, ids, physicsClientId=cid))
                 work += positive_power(forces, qd)   # the last substep's torque at its outcome
-            torque = muscles.compute(targets, q, qd)
             # A list parses faster than an ndarray in pybullet (1.5 vs 2.3 us).
-            forces = torque.tolist()
+            forces = muscles.compute_list(targets, q, qd)
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=forces,
                                         physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
             if observer is not None:
-                observer(self, torque)
+                observer(self, forces)
             if every_substep and k + 1 < self.substeps:
                 points = self.ground_contact_points()
                 touched |= {pt[3] for pt in points}

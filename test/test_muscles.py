@@ -103,7 +103,7 @@ def test_activation_rises_and_decays_with_the_stated_time_constants(model):
     # Time to 63.2 %: within 5 % of the activation time constant.
     t63 = np.interp(1 - math.exp(-1), rise[:, 0], times)
     assert t63 == pytest.approx(model.hill.activation_time, rel=0.05)
-    muscles.integral_torque[:] = 0.0   # the servo's integral would keep commanding
+    muscles.integral_torque = np.zeros(N)   # the servo's integral would keep commanding
     start = muscles.activation[0].copy()
     decay = []
     for _ in range(60):   # target = angle: no command, no excitation
