@@ -147,7 +147,8 @@ def muscle_cost_us(runner: EpisodeRunner, calls: int = 20000) -> float:
     states = []
     for _ in range(50):
         obs = runner.step(runner.standing_pose)
-        states.append((tuple(obs.joint_angles), tuple(obs.joint_velocities)))
+        # Python floats, as PyBullet gives them (numpy scalars cost 10 times more per op)
+        states.append((tuple(obs.joint_angles.tolist()), tuple(obs.joint_velocities.tolist())))
     muscles, targets = runner.muscles, runner.standing_pose
     start = time.perf_counter()
     for i in range(calls):

@@ -355,13 +355,14 @@ class Skeleton:
         touched: set[int] = set()
         load: dict[int, float] = {}
         work, forces = 0.0, None
+        goal = targets.tolist()   # once per control step, not per substep
         for k in range(self.substeps):
             if k:
                 # Tuples go straight into the muscle law (no array building here).
                 q, qd, _, _ = zip(*p.getJointStates(robot, ids, physicsClientId=cid))
                 work += positive_power(forces, qd)   # the last substep's torque at its outcome
             # A list parses faster than an ndarray in pybullet (1.5 vs 2.3 us).
-            forces = muscles.compute_list(targets, q, qd)
+            forces = muscles.compute_list(goal, q, qd)
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=forces,
                                         physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
