@@ -158,8 +158,10 @@ class GraphEvaluator:
     def use_world(self, config) -> None:
         """Score the next evaluate() call in this world (evolution_manager.worlds).
 
-        Idle workers get its settings at once; they act from the next reset, and a
-        worker takes no genome before its sim has acknowledged them.
+        Idle workers get its settings at once, and so do workers still configuring
+        (a restart): their ack must be for these settings, not the last world's.  The
+        settings act from the next reset, and a worker takes no genome before its sim
+        has acknowledged them; a starting worker configures with them when it is up.
         """
         self.config = config
         params = sim_parameters(config)
@@ -167,7 +169,7 @@ class GraphEvaluator:
             return
         self.sim_params = params
         for worker in self.workers:
-            if worker.state == "idle":
+            if worker.state in ("idle", "configuring"):
                 worker.deadline = time.monotonic() + self.config.graph.request_timeout_s
                 self._configure(worker)
 
