@@ -19,18 +19,20 @@ import pytest
 from biped_sim.config import EpisodeConfig, SimConfig
 from biped_sim.episode import EpisodeRunner
 from biped_sim.skeleton import GRAVITY
-from evolution_manager.biped_task import score_summary
+from evolution_manager.biped_task import replay_episode, score_summary
 from evolution_manager.run_config import (WORLDS, RunConfig, config_digest, load_run_config,
                                           override)
-from evolution_manager.validate import SubstepRecorder
+from evolution_manager.validate import SubstepRecorder, genome_settings
 from evolution_manager.worlds import combine_world_results, world_config, world_configs
 from graph_helpers import domain_for
 from msg_config.config import ConfigError
 from neat_brain.checkpoint import CheckpointMismatch, load_checkpoint
 from neat_brain.evaluators import EvalResult
+from neat_brain.genome import load_genome
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = ROOT / "results" / "probes" / "walker_v2"
+TWO_WORLDS = ROOT / "results" / "probes" / "walker_worlds_v2" / "champions" / "gen-0004.json"
 
 
 def swing(step: int, pose: np.ndarray) -> np.ndarray:
@@ -155,6 +157,21 @@ def test_the_energy_term_takes_weight_times_work_over_body_weight_off_the_gait_s
     assert score_summary(summary, paper) == 3.2   # the paper's fitness has no energy term
     old = {k: v for k, v in summary.items() if k not in ("positive_work", "body_weight")}
     assert score_summary(old, costly) == score_summary(old, gait)
+
+
+# ----------------------------------------------- the closed-loop time-step check
+
+def test_a_controller_evolved_in_two_worlds_moves_the_same_at_twice_the_physics_rate():
+    """Issue #10, item 4, closed loop: the same distance within 10 % at 960 and 1920 Hz."""
+    genome = load_genome(TWO_WORLDS)
+    config = genome_settings(genome)
+    assert config.worlds.names == [] and config.episode.max_steps == 600   # what it replays
+    runs = {name: replay_episode(genome, world_config(config, name))
+            for name in ("default", "physics_2x")}
+    base, fine = runs["default"], runs["physics_2x"]
+    assert base["steps"] == fine["steps"] == 600, runs   # both last the episode
+    assert abs(fine["distance"] - base["distance"]) <= 0.10 * max(abs(base["distance"]), 1.0)
+    assert base["distance"] > 0.5, runs
 
 
 # ----------------------------------------------------- runs and checkpoints
