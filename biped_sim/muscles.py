@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from msg_config.fixed_math import fixed_exp
+from msg_config.fixed_math import exp_lines, fixed_exp, generated_namespace
 
 
 def _floats(values):
@@ -70,22 +70,9 @@ class Muscles:
 
     def compute_list(self, target, angle, velocity) -> list[float]:
         """Return the torques for one substep as a list of floats (the skeleton's path)."""
-        self._torque = self._servo(_floats(target), _floats(angle), _floats(velocity))
+        self._torque = _pid_law(self._gains, self._integral, _floats(target), _floats(angle),
+                                _floats(velocity))
         return self._torque
-
-    def _servo(self, target: list, angle: list, velocity: list) -> list[float]:
-        """Return the torque-limited PID, with its clamped integral, joint by joint."""
-        integral, out = self._integral, []
-        for j, (kp, ki_dt, kd, low, high, weakest, strongest) in enumerate(self._gains):
-            error = target[j] - angle[j]
-            held = integral[j] + ki_dt * error
-            held = low if held < low else held
-            held = high if held > high else held
-            integral[j] = held
-            raw = kp * error + held - kd * velocity[j]
-            raw = weakest if raw < weakest else raw
-            out.append(strongest if raw > strongest else raw)
-        return out
 
 
 # Muscle models a SimConfig can name; "pid_v1" is the paper's PID torque, unchanged.
@@ -100,12 +87,24 @@ PASSIVE_NEGLIGIBLE_EXPONENT = -12.0
 ECCENTRIC_SLOPE_FACTOR = 7.56
 
 
-# ------------------------------------------------- the Hill law, written once as source
+# ------------------------------------------------- the laws, each formula written once
 #
 # Each formula is a list of source lines (floats only), compiled into the per-value
-# helpers below and, unrolled over both muscles of a joint, into the loop of
-# HillMuscles.compute_list: one definition, and no function call per muscle in the
-# loop that runs 11 joints x 2 muscles every substep (1.5-1.9 times faster, measured).
+# helpers below and, unrolled over a joint's servo and both its muscles, into the
+# loops that run 11 joints every substep (_pid_law, _hill_law): one definition, and
+# no function call inside those loops (the exponential is fixed_exp's own lines).
+
+def _servo_lines(out: str) -> list[str]:
+    """Source lines: ``out`` = the torque-limited PID of joint ``j``, its integral clamped."""
+    return ["error = target[j] - q",
+            "held = integral[j] + ki_dt * error",
+            "held = low if held < low else held",
+            "held = high if held > high else held",
+            "integral[j] = held",
+            "raw = kp * error + held - kd * qd",
+            "raw = weakest if raw < weakest else raw",
+            f"{out} = strongest if raw > strongest else raw"]
+
 
 def _torque_velocity_lines(speed: str, slope: str, curvature: str, out: str) -> list[str]:
     """Source lines: ``out`` = the torque-velocity factor (``gain`` = plateau - 1).
@@ -122,11 +121,19 @@ def _torque_velocity_lines(speed: str, slope: str, curvature: str, out: str) -> 
 
 def _passive_lines(rate_sign: str, rate_offset: str, torque: str, angle: str,
                    out: str) -> list[str]:
-    """Source lines: ``out`` = k exp(min(c (s q - q0), cap)), 0 below the negligible exponent."""
+    """Source lines: ``out`` = k exp(min(c (s q - q0), cap)), 0 below the negligible exponent.
+
+    The exponential is fixed_exp's (its clip to +-700 cannot act: the exponent is
+    capped at 5 and only taken above -12).
+    """
     cap, floor = repr(PASSIVE_EXPONENT_CAP), repr(PASSIVE_NEGLIGIBLE_EXPONENT)
     return [f"z = {rate_sign} * {angle} - {rate_offset}",
             f"z = {cap} if z > {cap} else z",
-            f"{out} = {torque} * (fixed_exp(z) if z > {floor} else 0.0)"]
+            f"if z > {floor}:",
+            *("    " + line for line in exp_lines("z", "x")),
+            f"    {out} = {torque} * x",
+            "else:",
+            f"    {out} = {torque} * 0.0"]
 
 
 def _muscle_lines(row: int) -> list[str]:
@@ -139,34 +146,42 @@ def _muscle_lines(row: int) -> list[str]:
             f"side{row} = on{row}[j] = a * pk{row} * f"]
 
 
+SERVO_GAINS = "(kp, ki_dt, kd, low, high, weakest, strongest)"
+
+
 def _law_source() -> str:
-    """Source of the two helpers and of the per-substep loop over the joints."""
-    unpack = ", ".join(f"(x{r}, s{r}, sl{r}, c{r}, pk{r}, rs{r}, ro{r}, pt{r})" for r in (0, 1))
-    loop = [f"for j, ({unpack}) in enumerate(muscles):",
-            "    u = command[j]", "    q = angle[j]", "    qd = velocity[j]",
-            *("    " + line for line in _muscle_lines(0) + _muscle_lines(1)
+    """Source of the two helpers and of the per-substep loops over the joints."""
+    rows = ", ".join(f"(x{r}, s{r}, sl{r}, c{r}, pk{r}, rs{r}, ro{r}, pt{r})" for r in (0, 1))
+    joint = ["    q = angle[j]", "    qd = velocity[j]"]
+    hill = [f"for j, ({SERVO_GAINS}, {rows}) in enumerate(joints):", *joint,
+            *("    " + line for line in _servo_lines("u") + ["command[j] = u"]
+              + _muscle_lines(0) + _muscle_lines(1)
               + _passive_lines("rs1", "ro1", "pt1", "q", "p1")
               + _passive_lines("rs0", "ro0", "pt0", "q", "p0")),
             "    passive[j] = p = p1 - p0", "    out.append(side0 - side1 + p)"]
+    pid = [f"for j, {SERVO_GAINS} in enumerate(gains):", *joint,
+           *("    " + line for line in _servo_lines("u")), "    out.append(u)"]
     blocks = {
         "torque_velocity_factor(speed, slope, curvature, gain)":
             _torque_velocity_lines("speed", "slope", "curvature", "f") + ["return f"],
         "passive_side(rate_sign, rate_offset, torque, angle)":
             _passive_lines("rate_sign", "rate_offset", "torque", "angle", "p") + ["return p"],
-        "hill_law(muscles, command, angle, velocity, rise, fall, gain, act0, act1, on0, on1,"
-        " passive)": ["out = []", *loop, "return out"],
+        "pid_law(gains, integral, target, angle, velocity)": ["out = []", *pid, "return out"],
+        "hill_law(joints, integral, target, angle, velocity, rise, fall, gain, act0, act1,"
+        " on0, on1, passive, command)": ["out = []", *hill, "return out"],
     }
     return "".join(f"def {head}:\n" + "".join(f"    {line}\n" for line in body)
                    for head, body in blocks.items())
 
 
-_LAW = {"fixed_exp": fixed_exp}
-exec(compile(_law_source(), "<biped_sim.muscles:hill>", "exec"), _LAW)  # noqa: S102
+_LAW = generated_namespace()
+exec(compile(_law_source(), "<biped_sim.muscles:laws>", "exec"), _LAW)  # noqa: S102
 torque_velocity_factor = _LAW["torque_velocity_factor"]
 torque_velocity_factor.__doc__ = ("Return one muscle's torque-velocity factor at ``speed`` "
                                   "(+ = shortening, 1 = the maximum speed).")
 passive_side = _LAW["passive_side"]
 passive_side.__doc__ = "Return one side's passive torque magnitude (N m) at ``angle``."
+_pid_law = _LAW["pid_law"]
 _hill_law = _LAW["hill_law"]
 
 
@@ -225,6 +240,7 @@ class HillMuscles(Muscles):
             rate * sign, rate * offset, passive_torque)]
         self._muscles = tuple(tuple(tuple(c[j][row] for c in columns) for row in (0, 1))
                               for j in range(self.kp.size))
+        self._joints = tuple((gains, *rows) for gains, rows in zip(self._gains, self._muscles))
 
     def reset(self) -> None:
         """Zero the PID integral, the activations and the torque."""
@@ -246,11 +262,10 @@ class HillMuscles(Muscles):
 
     def compute_list(self, target, angle, velocity) -> list[float]:
         """Return the joint torques of one substep as floats; also kept in ``torque``."""
-        angle, velocity = _floats(angle), _floats(velocity)
-        self._command = command = self._servo(_floats(target), angle, velocity)
-        self._torque = _hill_law(self._muscles, command, angle, velocity, self._rise,
-                                 self._fall, self._plateau_gain, *self._activation,
-                                 *self._active, self._passive)
+        self._torque = _hill_law(self._joints, self._integral, _floats(target),
+                                 _floats(angle), _floats(velocity), self._rise, self._fall,
+                                 self._plateau_gain, *self._activation, *self._active,
+                                 self._passive, self._command)
         return self._torque
 
     def torque_velocity(self, velocity) -> np.ndarray:
