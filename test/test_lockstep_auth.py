@@ -117,10 +117,17 @@ class Manager:
     """A manager node with its own context and evaluator over spawned pairs."""
 
     def __init__(self, domain: int, namespaces: list[str], config=CONFIG, pairs=None,
-                 log_dir=None, **evaluator_args):
+                 log_dir=None, discovered: tuple[str, int] | None = None, **evaluator_args):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node("test_manager", context=self.context)
+        if discovered is not None:   # (topic, writers) this node must see before pairs start
+            topic, writers = discovered
+            executor = SingleThreadedExecutor(context=self.context)
+            executor.add_node(self.node)
+            spin_until(executor, lambda: self.node.count_publishers(topic) >= writers)
+            executor.remove_node(self.node)
+            executor.shutdown()
         self.pairs = ([WorkerPair(ns, log_dir=log_dir) for ns in namespaces] if pairs is None
                       else pairs)
         for pair in self.pairs:
@@ -425,8 +432,12 @@ def test_two_runs_on_one_domain_keep_to_their_own_namespaces(monkeypatch, refere
             thread.join()
         assert all(same(a, b) for a, b in zip(outcomes["first"], expected)), outcomes
         assert all(same(a, b) for a, b in zip(outcomes["second"], expected[::-1])), outcomes
-        # A third run told to use the first run's namespace refuses it, and says why.
-        clash = Manager(domain, [first.pairs[0].namespace])
+        # A third run told to use the first run's namespace refuses it, and says why,
+        # once DDS has shown it the nodes there (discovery is asynchronous: a manager
+        # that has not discovered them yet cannot know; docs/threat_model.md).
+        taken = first.pairs[0].namespace
+        clash = Manager(domain, [taken], discovered=(
+            f"{taken}/{ros_contract.topic('status')[1]}", 2))
         try:
             with pytest.raises(WorkerFailure, match="already holds"):
                 clash.evaluator.evaluate(genomes, timeout_s=HANG_GUARD_S)
