@@ -26,7 +26,7 @@ from evolution_manager.run_config import RunConfig, override  # noqa: E402
 from evolution_manager.workers import WorkerPair, stop_all  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
 from msg_config.interface import JOINT_NAMES, TOPICS  # noqa: E402
-from graph_helpers import domain_for, node_children_of, standing_genomes  # noqa: E402
+from graph_helpers import isolate, node_children_of, standing_genomes  # noqa: E402
 
 # Rules 2 and 3 would end these hand-made genomes' episodes in their first steps;
 # with them off, episodes end by a fall or the step budget, at varied steps.
@@ -41,9 +41,7 @@ CONFIG = override(RunConfig(), **{"episode.max_steps": 240, "graph.episode_timeo
 def graph(tmp_path_factory):
     """Two worker pairs and a manager node in a private ROS domain."""
     with pytest.MonkeyPatch.context() as mp:
-        domain = domain_for(1)
-        mp.setenv("ROS_DOMAIN_ID", str(domain))
-        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        domain = isolate(mp, 1)
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain)
         node = rclpy.create_node("test_manager", context=context)

@@ -35,7 +35,7 @@ from evolution_manager.graph_evaluator import GraphEvaluator, WorkerFailure  # n
 from evolution_manager.run_config import RunConfig, override  # noqa: E402
 from evolution_manager.workers import (WorkerPair, child_environment,  # noqa: E402
                                        new_run_id, node_command, run_namespaces, stop_all)
-from graph_helpers import domain_for, node_children_of, standing_genomes  # noqa: E402
+from graph_helpers import isolate, node_children_of, standing_genomes  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
 
 HANG_GUARD_S = 300.0  # only reached when something is broken; nothing waits on it otherwise
@@ -200,9 +200,7 @@ def reference():
 def run(tmp_path_factory):
     """One authenticated pair (composed, as `evolve` starts it) in a run's own namespace."""
     with pytest.MonkeyPatch.context() as mp:
-        domain = domain_for(70)
-        mp.setenv("ROS_DOMAIN_ID", str(domain))
-        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        domain = isolate(mp, 70)
         manager = Manager(domain, run_namespaces("w", 1, new_run_id()),
                           log_dir=tmp_path_factory.mktemp("logs"))
         try:
@@ -409,9 +407,7 @@ def test_a_restarted_pair_is_configured_on_its_ready_signal_not_a_request_timeou
 
 def test_two_runs_on_one_domain_keep_to_their_own_namespaces(monkeypatch, reference):
     genomes, expected = reference
-    domain = domain_for(71)
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = isolate(monkeypatch, 71)
     first = Manager(domain, run_namespaces("w", 1, new_run_id()))
     second = Manager(domain, run_namespaces("w", 1, new_run_id()))
     assert first.pairs[0].namespace != second.pairs[0].namespace
@@ -465,9 +461,7 @@ def _external_pair(namespace: str, tmp_path, secret_file) -> WorkerPair:
 def test_external_workers_share_a_secret_file_and_refuse_an_open_one(monkeypatch, tmp_path,
                                                                      reference):
     genomes, expected = reference
-    domain = domain_for(72)
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = isolate(monkeypatch, 72)
     open_file = tmp_path / "open.secret"
     open_file.write_text(auth.secret_to_text(auth.new_secret()))
     open_file.chmod(0o644)

@@ -103,7 +103,7 @@ from visualization_msgs.msg import Marker  # noqa: E402
 
 from biped_sim.node import SimNode  # noqa: E402
 from evolution_manager.workers import WorkerPair  # noqa: E402
-from graph_helpers import isolate, private_context  # noqa: E402
+from graph_helpers import private_context  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
 
 
@@ -140,42 +140,39 @@ def test_marker_parameters_are_described_and_validated_on_set(monkeypatch):
 @pytest.fixture
 def listener(monkeypatch, tmp_path):
     """Give a node in a private domain, and the sim processes it starts (stopped at the end)."""
-    domain = isolate(monkeypatch, 60)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node("markers_test", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    pairs: list[WorkerPair] = []
+    with private_context(monkeypatch, 60) as context:
+        node = rclpy.create_node("markers_test", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        pairs: list[WorkerPair] = []
 
-    def start(namespace: str, *ros_args: str) -> WorkerPair:
-        pair = WorkerPair(namespace, log_dir=tmp_path)
-        pair.processes = [pair._spawn([sys.executable, "-m", "biped_sim.node", "--ros-args",
-                                       "-r", f"__ns:={namespace}", *ros_args], "sim")]
-        pairs.append(pair)
-        return pair
+        def start(namespace: str, *ros_args: str) -> WorkerPair:
+            pair = WorkerPair(namespace, log_dir=tmp_path)
+            pair.processes = [pair._spawn([sys.executable, "-m", "biped_sim.node", "--ros-args",
+                                           "-r", f"__ns:={namespace}", *ros_args], "sim")]
+            pairs.append(pair)
+            return pair
 
-    def collect(namespace: str) -> list:
-        msg_type, name, qos = ros_contract.topic("markers")
-        got: list = []
-        node.create_subscription(msg_type, f"{namespace}/{name}", got.append, qos)
-        return got
+        def collect(namespace: str) -> list:
+            msg_type, name, qos = ros_contract.topic("markers")
+            got: list = []
+            node.create_subscription(msg_type, f"{namespace}/{name}", got.append, qos)
+            return got
 
-    def spin_until(predicate) -> None:
-        deadline = time.monotonic() + HANG_GUARD_S
-        while not predicate():
-            assert all(pair.alive() for pair in pairs), "the sim process exited"
-            assert time.monotonic() < deadline, "timed out waiting on the sim"
-            executor.spin_once(timeout_sec=0.05)
+        def spin_until(predicate) -> None:
+            deadline = time.monotonic() + HANG_GUARD_S
+            while not predicate():
+                assert all(pair.alive() for pair in pairs), "the sim process exited"
+                assert time.monotonic() < deadline, "timed out waiting on the sim"
+                executor.spin_once(timeout_sec=0.05)
 
-    try:
-        yield start, collect, spin_until
-    finally:
-        for pair in pairs:
-            pair.stop()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+        try:
+            yield start, collect, spin_until
+        finally:
+            for pair in pairs:
+                pair.stop()
+            executor.shutdown()
+            node.destroy_node()
 
 
 def test_a_sim_process_publishes_the_standing_skeleton_as_12_cubes(listener):

@@ -27,7 +27,7 @@ from biped_sim.node import SimNode  # noqa: E402
 from evolution_manager.biped_task import genome_payload  # noqa: E402
 from evolution_manager.run_config import RunConfig  # noqa: E402
 from evolution_manager.workers import WorkerPair, sim_params_text  # noqa: E402
-from graph_helpers import isolate, private_context, small_weight_genomes  # noqa: E402
+from graph_helpers import private_context, small_weight_genomes  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
 from neat_brain.node import BrainNode  # noqa: E402
 
@@ -85,17 +85,14 @@ class Graph:
 
 @pytest.fixture
 def graph(monkeypatch, tmp_path):
-    domain = isolate(monkeypatch, 40)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    graph = Graph(context, tmp_path)
-    try:
-        yield graph
-    finally:
-        graph.stop()
-        graph.executor.shutdown()
-        graph.node.destroy_node()
-        rclpy.shutdown(context=context)
+    with private_context(monkeypatch, 40) as context:
+        graph = Graph(context, tmp_path)
+        try:
+            yield graph
+        finally:
+            graph.stop()
+            graph.executor.shutdown()
+            graph.node.destroy_node()
 
 
 @pytest.fixture
