@@ -31,6 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from biped_sim.markers import marker_every
 from evolution_manager.biped_task import render_walk, score_summary
 from evolution_manager.run_config import run_config_from_dict
 from evolution_manager.workers import (WorkerPair, genome_sim_parameters, node_command,
@@ -113,7 +114,7 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
         executor.add_node(node)
         try:
             recorder = EpisodeRecorder(node, namespace, keys,
-                                       recorded_settings(genome).sim.control_hz)
+                                       recorded_settings(genome).sim.control_hz, markers_hz)
             summary = _one_episode(node, executor, namespace, (timeout_s, start_timeout_s),
                                    pair, recorder)
             return summary, (recorder.write(bag) if bag is not None else {})
@@ -167,6 +168,12 @@ def _one_episode(node, executor, namespace, timeouts, pair, recorder) -> dict:
     episode_id = future.result().message
     _spin_until(executor, lambda: episode_id in summaries, timeout_s, pair,
                 f"the episode did not finish within {timeout_s:g} s (--timeout)")
+    # Each topic has its own DDS reader: the summary may come before the recorder's copy
+    # of it, or before the last answers and markers.  The bag waits for all of them.
+    _spin_until(executor, lambda: not recorder.missing(summaries[episode_id]), start_timeout_s,
+                pair, lambda: "the recorder still misses messages ("
+                f"{', '.join(recorder.missing(summaries[episode_id]))}) "
+                f"{start_timeout_s:g} s after the episode's end")
     return summaries[episode_id]
 
 
@@ -177,6 +184,7 @@ def _spin_until(executor, predicate, timeout_s: float, pair, why: str) -> None:
             raise DeployError(f"a node of the sim/brain pair exited: {_last_words(pair)}")
         if time.monotonic() > deadline:
             # What each live node said last tells a stalled pair from a slow one.
+            why = why() if callable(why) else why
             raise DeployError(f"{why}; {_last_words(pair, lines=3, exited_only=False)}")
         executor.spin_once(timeout_sec=0.1)
 
@@ -204,10 +212,12 @@ class EpisodeRecorder:
     the sim time comes from the message (its step tag, stamp or summary).
     """
 
-    def __init__(self, node, namespace: str, keys: tuple, control_hz: float):
+    def __init__(self, node, namespace: str, keys: tuple, control_hz: float,
+                 markers_hz: float = 0.0):
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from msg_config import ros as ros_contract
         self.control_hz = control_hz
+        self.markers_every = marker_every(markers_hz, control_hz)
         self.topics: dict[str, tuple[str, str]] = {}     # key -> (full name, type)
         self.messages: list[tuple[int, int, str, object]] = []   # (sim ns, order, key, msg)
         self.recording = False
@@ -239,6 +249,31 @@ class EpisodeRecorder:
             return stamp.sec * 1_000_000_000 + stamp.nanosec if stamp else 0
         tag = ros_contract.array_step(msg)   # the step it observes or answers
         return round(tag[1] / self.control_hz * 1e9) if tag else 0
+
+    def missing(self, summary: dict) -> list[str]:
+        """Name what of the finished episode ``summary`` is not here yet ([]: nothing).
+
+        Every step's observation and answer, the summary itself and, with markers on,
+        one marker set every ``markers_every`` steps from step 0 to the last.
+        """
+        from msg_config import ros as ros_contract
+        steps = int(summary.get("steps", 0))
+        episode_id = str(summary.get("episode_id"))
+        held: dict[str, set] = {key: set() for key in self.topics}
+        for _ns, _order, key, msg in self.messages:
+            if key == "episode":
+                held[key].add(str(ros_contract.parse_episode_status(msg).get("episode_id")))
+            elif key == "markers":
+                held[key].add(round(self._sim_ns(key, msg) * 1e-9 * self.control_hz))
+            else:
+                tag = ros_contract.array_step(msg)
+                if tag and tag[0] == episode_id:
+                    held[key].add(tag[1])
+        wanted = {"episode": {episode_id}, "foot_contacts": set(range(steps)),
+                  "target_angles": set(range(steps)),
+                  "markers": set(range(0, steps + 1, self.markers_every or steps + 1))}
+        return [f"{len(wanted[key] - held[key])} on {self.topics[key][0]}"
+                for key in self.topics if wanted[key] - held[key]]
 
     def counts(self) -> dict[str, int]:
         """Messages kept per topic name."""

@@ -195,3 +195,50 @@ def test_a_sim_that_does_not_answer_is_one_line():
                   discovery="OFF", domain_offset=71)
     assert_one_clear_line(done, 1, "did not answer within 5 s",
                           "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF")
+
+
+# ------------------------------------------------------------ the recorder's wait
+
+def test_the_recorder_waits_for_every_message_of_the_episode_not_only_the_summary(monkeypatch):
+    """The bag is written only when ``missing`` is [], not when the summary came.
+
+    Each topic is its own DDS reader: the summary can arrive before the last answer,
+    the last marker set or the recorder's own copy of the summary (a CI run once bagged
+    no summary).
+    """
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from visualization_msgs.msg import Marker, MarkerArray
+    from evolution_manager.deploy import BAG_TOPICS, EpisodeRecorder
+    from graph_helpers import private_context
+    from msg_config import ros as ros_contract
+
+    def markers_at(step: int) -> MarkerArray:
+        marker = Marker()
+        marker.header.stamp = Time(sec=step // 60, nanosec=round((step % 60) / 60 * 1e9))
+        return MarkerArray(markers=[marker])
+
+    with private_context(monkeypatch, 73) as ctx:
+        node = rclpy.create_node("recorder_test", context=ctx)
+        try:
+            recorder = EpisodeRecorder(node, "/t", BAG_TOPICS + ("markers",), 60.0, 20.0)
+            recorder.start()
+            summary = {"episode_id": "e-1", "steps": 6, "reason": "max_steps"}
+            for step in range(5):
+                recorder._keep("foot_contacts", ros_contract.lockstep_array([1.0], "e-1", step))
+                recorder._keep("target_angles", ros_contract.lockstep_array([0.0], "e-1", step))
+            # Another episode's step 5 is not this one's.
+            recorder._keep("foot_contacts", ros_contract.lockstep_array([1.0], "e-0", 5))
+            for step in (0, 3):
+                recorder._keep("markers", markers_at(step))
+            assert recorder.missing(summary) == ["1 on /t/biped/foot_contacts",
+                                                 "1 on /t/biped/target_angles",
+                                                 "1 on /t/biped/episode",
+                                                 "1 on /t/biped/markers"]
+            recorder._keep("foot_contacts", ros_contract.lockstep_array([1.0], "e-1", 5))
+            recorder._keep("target_angles", ros_contract.lockstep_array([0.0], "e-1", 5))
+            recorder._keep("episode", ros_contract.episode_status(summary))
+            recorder._keep("markers", markers_at(6))
+            assert recorder.missing(summary) == []
+        finally:
+            node.destroy_node()
