@@ -12,7 +12,10 @@ Worlds that are a little different (evolution over several of them,
 applies each step's targets that many steps late (the standing pose first), and
 ``episode.start_velocity_noise`` starts every episode with a small seeded push of
 the joints.  Every result also reports the muscles' positive mechanical work (J,
-summed over every physics substep) and the body weight, for the cost of transport.
+summed over every physics substep) and the body weight, for the cost of transport,
+and a behaviour record for novelty search: once a second the centre of mass
+relative to the start and each foot's share of that second on the ground
+(``BEHAVIOUR_FRAME``).
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ TERMINATION_REASONS = ("max_steps", "both_feet_off", "feet_behind", "target_out_
                        "fall", "stalled", "invalid_targets")
 # Targets this close outside a limit still count as inside (float round trips).
 LIMIT_TOLERANCE = 1e-9
+# The behaviour record (novelty search): one frame per this many seconds of sim time.
+BEHAVIOUR_FRAME_S = 1.0
+BEHAVIOUR_FRAME = ("com_x", "com_z", "left_contact_share", "right_contact_share")
 
 
 @dataclass(slots=True)   # not frozen: a frozen __init__ costs microseconds every step
@@ -66,6 +72,10 @@ class EpisodeResult:
     mean_step_length: float = 0.0   # mean forward distance between them (m)
     positive_work: float = 0.0      # J: the muscles' positive mechanical work, every substep
     body_weight: float = 0.0        # N: m g (cost of transport = positive_work / (m g d))
+    # One frame (BEHAVIOUR_FRAME) per second, flat, the last frame over the last part second:
+    # the centre of mass's x and z relative to the start (m), and each foot's share of the
+    # frame's steps on the ground.
+    behaviour: tuple = ()
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -162,6 +172,10 @@ class EpisodeRunner:
         self._start_feet_x = None
         self._start_com_x = None
         self.observation = self._observe()
+        self._start_com_z = float(self.observation.com[2])
+        self._frame_steps = max(1, round(self.sim.control_hz * BEHAVIOUR_FRAME_S))
+        self._frames: list[float] = []
+        self._frame_on = [0, 0]
         self._com_x_history = collections.deque([self._start_com_x],
                                                 maxlen=self.episode.stalled.window_steps + 1)
         self._gait = GaitCounter(self.observation.flags, self.episode.min_step_length)
@@ -181,6 +195,7 @@ class EpisodeRunner:
         self.step_count += 1
         self.observation = self._observe()
         self._gait.update(self.observation.flags, self.observation.feet_x)
+        self._record_frame()
         self._check_termination()
         return self.observation
 
@@ -202,7 +217,7 @@ class EpisodeRunner:
             sim_time=self.step_count * self.control_dt, gait_steps=self._gait.steps,
             mean_step_length=self._gait.mean_length(),
             positive_work=float(self.skeleton.positive_work),
-            body_weight=self.skeleton.total_mass * GRAVITY)
+            body_weight=self.skeleton.total_mass * GRAVITY, behaviour=tuple(self._frames))
 
     def close(self) -> None:
         self.skeleton.close()
@@ -221,6 +236,25 @@ class EpisodeRunner:
 
     def _end(self, reason: str) -> None:
         self.done, self.reason = True, reason
+        in_frame = self.step_count % self._frame_steps
+        if in_frame or not self._frames:   # the part second since the last frame
+            self._close_frame(max(in_frame, 1))
+
+    def _record_frame(self) -> None:
+        flags = self.observation.flags
+        self._frame_on[0] += flags[0] > 0
+        self._frame_on[1] += flags[1] > 0
+        if self.step_count % self._frame_steps == 0:
+            self._close_frame(self._frame_steps)
+
+    def _close_frame(self, steps: int) -> None:
+        if self.step_count == 0:   # ended before a step: the standing pose's contacts
+            self._frame_on = [int(f > 0) for f in self.observation.flags]
+        com = self.observation.com
+        self._frames.extend((float(com[0]) - self._start_com_x,
+                             float(com[2]) - self._start_com_z,
+                             int(self._frame_on[0]) / steps, int(self._frame_on[1]) / steps))
+        self._frame_on = [0, 0]
 
     def _checked_targets(self, targets) -> np.ndarray | None:
         """Validate (and, with the limit rule off, clip) the targets; None if it ended."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 
-from biped_sim.episode import EpisodeRunner
+from biped_sim.episode import BEHAVIOUR_FRAME, EpisodeRunner
 from biped_sim.render import render_episode
 from evolution_manager.run_config import output_map_for, override, run_config_from_dict
 from evolution_manager.worlds import evaluate_in_worlds, world_configs
@@ -91,11 +91,35 @@ def score_summary(summary: dict, config) -> float:
     return paper_fitness(summary["left_x"], summary["right_x"], config.episode.fitness_eps)
 
 
+def gait_behaviour(summary: dict, config) -> list[float]:
+    """Give the genome's behaviour for novelty search: ``fitness.behaviour_seconds`` frames.
+
+    The episode records a frame a second (``biped_sim.episode.BEHAVIOUR_FRAME``): where
+    the centre of mass went and how the feet shared the ground, so standing, falling,
+    shuffling, hopping and stepping each look different.  An episode that ended
+    sooner keeps its last frame to the end (a fallen body stays where it fell).
+    """
+    width = len(BEHAVIOUR_FRAME)
+    frames = [float(v) for v in summary.get("behaviour") or ()]
+    wanted = config.fitness.behaviour_seconds * width
+    if not frames or len(frames) % width:
+        raise ValueError(f"episode summary: 'behaviour' must hold frames of {width} values, "
+                         f"got {len(frames)} values")
+    frames = frames[:wanted]
+    return frames + frames[-width:] * ((wanted - len(frames)) // width)
+
+
+def result_from_summary(summary: dict, config, info: dict | None = None) -> EvalResult:
+    """Build an episode's EvalResult as both backends do: fitness, the summary, behaviour."""
+    info = dict(summary if info is None else info)
+    if config.neat.selection != "fitness":
+        info["behaviour"] = gait_behaviour(summary, config)
+    return EvalResult(fitness=score_summary(summary, config), info=info)
+
+
 def run_episode(runner: EpisodeRunner, genome: Genome, config) -> EvalResult:
     controller = controller_for(genome, config)
-    result = runner.run(controller)
-    summary = result.to_dict()
-    return EvalResult(fitness=score_summary(summary, config), info=summary)
+    return result_from_summary(runner.run(controller).to_dict(), config)
 
 
 def replay_episode(genome: Genome, config) -> dict:

@@ -150,8 +150,10 @@ def progress_line(stats: dict, generations: int, started: float, first_generatio
     elapsed = time.monotonic() - started
     eta = elapsed / done * (generations - gen - 1) if done else 0.0
     rate = stats["evaluations"] / stats["eval_time"] if stats.get("eval_time") else 0.0
+    novelty = (f"novelty {stats['novelty_max']:.2f} archive {stats['archive_size']}  "
+               if "archive_size" in stats else "")
     return (f"gen {gen + 1:>4}/{generations}  best {stats['best_fitness']:8.3f} m  "
-            f"mean {stats['mean_fitness']:7.3f}  species {stats['num_species']:>3}  "
+            f"mean {stats['mean_fitness']:7.3f}  species {stats['num_species']:>3}  {novelty}"
             f"{rate:6.1f} evals/s  {_reason_summary(stats)}  ETA {_clock(eta)}")
 
 

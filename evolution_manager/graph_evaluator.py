@@ -39,7 +39,7 @@ import rclpy
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import SingleThreadedExecutor
 
-from evolution_manager.biped_task import genome_payload, score_summary
+from evolution_manager.biped_task import genome_payload, result_from_summary
 from neat_brain.evaluators import EvalResult
 from evolution_manager.workers import WorkerPair
 from msg_config import auth
@@ -413,7 +413,7 @@ class GraphEvaluator:
         info["counters"] = {key: int(summary.get(key, 0)) for key in EPISODE_COUNTS}
         for key in EPISODE_COUNTS:
             self.counts[key] += int(summary.get(key, 0))
-        self._finish(worker, EvalResult(fitness=score_summary(summary, self.config), info=info))
+        self._finish(worker, result_from_summary(summary, self.config, info))
 
     def _finish(self, worker: _Worker, result: EvalResult) -> None:
         self._results[worker.job] = result

@@ -53,7 +53,11 @@ RESULT_SECTIONS = ("seed", "sim", "episode", "inputs", "brain", "fitness", "neat
 # the digest, so those runs stay resumable (a new setting must be added here).
 LATER_SETTINGS = {"sim.action_delay_steps": 0, "episode.start_velocity_noise": 0.0,
                   "episode.start_noise_seed": 0, "fitness.energy_weight": 0.0,
-                  "worlds.names": [], "worlds.combine": "worst", "worlds.push_velocity": 0.1}
+                  "worlds.names": [], "worlds.combine": "worst", "worlds.push_velocity": 0.1,
+                  "fitness.behaviour_seconds": 30, "neat.selection": "fitness",
+                  "neat.novelty_neighbours": 15, "neat.novelty_weight": 0.5,
+                  "neat.novelty_archive_threshold": 1.0, "neat.novelty_archive_raise_above": 4,
+                  "neat.novelty_archive_patience": 10}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -160,6 +164,12 @@ class FitnessConfig:
         doc="gait mode: metres taken off per metre of height the muscles' positive work "
             "could lift the body (positive_work / (m g)); a gait with cost of transport c "
             "keeps (1 - energy_weight * c) of its distance term; 0 = no energy term")
+    behaviour_seconds: int = setting(
+        30, minimum=1, maximum=100_000,
+        doc="novelty search (neat.selection novelty or blend): a genome's behaviour is its "
+            "episode's first this many seconds, one frame a second (centre of mass x and z "
+            "from the start, each foot's share of the second on the ground); an episode that "
+            "ended sooner repeats its last frame (Lehman & Stanley 2011's biped)")
 
 
 WORLD_COMBINES = ("worst", "mean")

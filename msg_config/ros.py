@@ -215,13 +215,21 @@ def episode_status(summary: dict, secret: bytes | None = None) -> DiagnosticStat
     status.level = DiagnosticStatus.OK
     status.name = "biped_episode"
     status.message = str(summary.get("reason", ""))
-    status.values = [KeyValue(key=str(k), value=repr(v) if isinstance(v, float) else str(v))
-                     for k, v in summary.items()]
+    status.values = [KeyValue(key=str(k), value=_status_text(v)) for k, v in summary.items()]
     return sign_status(status, secret, auth.SUMMARY)
 
 
+def _status_text(value: Any) -> str:
+    """Write a summary value as text: floats as repr, lists as JSON (both round-trip exactly)."""
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return json.dumps([float(v) for v in value], allow_nan=False)
+    return str(value)
+
+
 def parse_episode_status(status: DiagnosticStatus) -> dict:
-    """Inverse of :func:`episode_status`: numbers come back as int/float, the rest as str."""
+    """Inverse of :func:`episode_status`: numbers as int/float, lists of numbers as lists."""
     out: dict[str, Any] = {}
     for kv in status.values:
         if kv.key != MAC_KEY:
@@ -267,6 +275,16 @@ def parse_worker_status(status: DiagnosticStatus) -> dict:
 
 
 def _parse_scalar(text: str) -> Any:
+    if text.startswith("["):   # a list of numbers (_status_text); anything else stays text
+        try:
+            values = json.loads(text)
+        except ValueError:
+            return text
+        if isinstance(values, list) and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in values):
+            return [float(v) for v in values]
+        return text
     for cast in (int, float):
         try:
             return cast(text)

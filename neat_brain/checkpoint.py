@@ -2,7 +2,8 @@
 
 Everything the next generation depends on is saved: config, genomes (in
 order), species (keys, records, representatives, members), innovation tables,
-the stall record, counters, the best genome and both RNG states.  Floats go
+the stall record, counters, the best genome, both RNG states and, under novelty
+search, the novelty archive.  Floats go
 through ``repr`` in JSON, which round-trips exactly, so a resumed run is
 bit-identical to an uninterrupted one.
 """
@@ -19,7 +20,8 @@ import numpy as np
 
 from neat_brain.innovation import InnovationTracker
 from neat_brain.config import NeatConfig
-from neat_brain.population import Population
+from neat_brain.novelty import NoveltyArchive
+from neat_brain.population import Population, new_archive
 from neat_brain.reporters import Reporter
 from neat_brain.reproduction import StallRecord
 from neat_brain.species import Species, SpeciesSet
@@ -78,6 +80,7 @@ def checkpoint_to_dict(population) -> dict:
                                 else genome_to_dict(population.generation_champion)),
         "rng": {"python": [version, list(state), gauss],
                 "numpy": population.np_rng.bit_generator.state},
+        "novelty": None if population.novelty is None else population.novelty.to_dict(),
     }
 
 
@@ -176,7 +179,21 @@ def checkpoint_from_dict(data: dict, source: str = "<checkpoint>") -> Population
     population.rng.setstate((version, tuple(state), gauss))
     population.np_rng = np.random.Generator(np.random.PCG64())
     population.np_rng.bit_generator.state = data["rng"]["numpy"]
+    population.novelty = _novelty_from_dict(data.get("novelty"), config, source)
     return population
+
+
+def _novelty_from_dict(data, config: NeatConfig, source: str):
+    """Rebuild the archive a checkpoint holds (None or no key: a fresh one for its config)."""
+    if data is None:
+        return new_archive(config)
+    if config.selection == "fitness":
+        raise CheckpointError(f"{source}: invalid checkpoint: a novelty archive, but its "
+                              "config's selection is 'fitness'")
+    try:
+        return NoveltyArchive.from_dict(data, source)
+    except ValueError as exc:
+        raise CheckpointError(str(exc)) from None
 
 
 def checkpoint_path(directory: str | Path, generation: int) -> Path:

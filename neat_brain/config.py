@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Optional
 
 from msg_config.config import ConfigError, from_mapping, load_yaml_file, setting, to_mapping
+from neat_brain.novelty import SELECTIONS
 
 DEFAULT_YAML = Path(__file__).resolve().parent / "neat_default.yaml"
 
@@ -126,6 +127,29 @@ class NeatConfig:
         None, doc="optional: Population.run stops once the best fitness reaches this")
     invalid_fitness: float = setting(
         0.0, minimum=0.0, doc="fitness given to a genome whose fitness is NaN, inf or negative")
+    # ---------------------------------------------------------------- selection
+    selection: str = setting(
+        "fitness", choices=SELECTIONS,
+        doc="what reproduction ranks by: 'fitness' (NEAT); 'novelty' (novelty search, Lehman "
+            "& Stanley 2011); 'blend': (1 - novelty_weight) * fitness + novelty_weight * "
+            "novelty, each min-max scaled over the generation (Cuccu & Gomez 2011). Novelty "
+            "needs the task's behaviours (neat_brain/novelty.py)")
+    novelty_neighbours: int = setting(
+        15, minimum=1, doc="k: novelty = mean distance to the k nearest behaviours of the "
+                           "generation and the archive (Lehman & Stanley 2011: 15)")
+    novelty_weight: float = setting(
+        0.5, **_PROB, doc="'blend': the novelty's share of the selection score")
+    novelty_archive_threshold: float = setting(
+        1.0, exclusive_minimum=0.0,
+        doc="rho_min at the start: a behaviour more novel than this joins the archive (it "
+            "adapts: up 20 % after a generation adding more than novelty_archive_raise_above, "
+            "down 5 % after novelty_archive_patience generations adding none)")
+    novelty_archive_raise_above: int = setting(
+        4, minimum=0, doc="archive additions in one generation above which rho_min rises "
+                          "(Lehman & Stanley 2008: 4)")
+    novelty_archive_patience: int = setting(
+        10, minimum=1, doc="generations without an addition after which rho_min falls "
+                           "(Lehman & Stanley 2008: 2,500 evaluations, 10 generations of 250)")
 
     def validate(self, source: str, prefix: str) -> None:
         key = (lambda name: f"{prefix}.{name}" if prefix else name)

@@ -105,6 +105,8 @@ class Genome:
         self.nodes: dict[int, NodeGene] = {}
         self.connections: dict[int, ConnectionGene] = {}
         self.fitness: float | None = None
+        # What reproduction ranks by when it is not the fitness (novelty search).
+        self.selection: float | None = None
         self.output_map: dict | None = None
         self.metadata: dict = {}
         if with_io_nodes:
@@ -139,6 +141,10 @@ class Genome:
     def slope(self) -> float:
         return float(self.activation["slope"])
 
+    def selection_score(self) -> float:
+        """Give what reproduction ranks this genome by: ``selection`` if set, else fitness."""
+        return self.fitness if self.selection is None else self.selection
+
     def num_hidden(self) -> int:
         return sum(1 for gene in self.nodes.values() if gene.type == "hidden")
 
@@ -164,6 +170,7 @@ class Genome:
         clone.nodes = {n: NodeGene(g.id, g.type) for n, g in self.nodes.items()}
         clone.connections = {i: g.copy() for i, g in self.connections.items()}
         clone.fitness = self.fitness
+        clone.selection = self.selection
         clone.output_map = None if self.output_map is None else json.loads(
             json.dumps(self.output_map))
         clone.metadata = json.loads(json.dumps(self.metadata))

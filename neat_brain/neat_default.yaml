@@ -106,3 +106,17 @@ activation_slope: 4.9
 fitness_threshold: null
 # fitness given to a genome whose fitness is NaN, inf or negative
 invalid_fitness: 0.0
+
+# ---- Selection (neat_brain/novelty.py)
+# what reproduction ranks by: 'fitness' (NEAT); 'novelty' (novelty search, Lehman & Stanley 2011); 'blend': (1 - novelty_weight) * fitness + novelty_weight * novelty, each min-max scaled over the generation (Cuccu & Gomez 2011). Novelty needs the task's behaviours (neat_brain/novelty.py)
+selection: fitness
+# k: novelty = mean distance to the k nearest behaviours of the generation and the archive (Lehman & Stanley 2011: 15)
+novelty_neighbours: 15
+# 'blend': the novelty's share of the selection score
+novelty_weight: 0.5
+# rho_min at the start: a behaviour more novel than this joins the archive (it adapts: up 20 % after a generation adding more than novelty_archive_raise_above, down 5 % after novelty_archive_patience generations adding none)
+novelty_archive_threshold: 1.0
+# archive additions in one generation above which rho_min rises (Lehman & Stanley 2008: 4)
+novelty_archive_raise_above: 4
+# generations without an addition after which rho_min falls (Lehman & Stanley 2008: 2,500 evaluations, 10 generations of 250)
+novelty_archive_patience: 10

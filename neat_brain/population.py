@@ -11,6 +11,7 @@ and a resumed run continues exactly as an uninterrupted one.
 
 from __future__ import annotations
 
+import math
 import random
 import time
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ from neat_brain.evaluators import EvalResult, Evaluator, as_result
 from neat_brain.innovation import InnovationTracker
 from neat_brain.mutation import (mutate_add_connection, mutate_add_node, new_weight)
 from neat_brain.config import NeatConfig
+from neat_brain.novelty import NoveltyArchive, behaviours_of, selection_scores
 from neat_brain.reproduction import StallRecord, reproduce
 from neat_brain.species import SpeciesSet, kmeans_groups
 from neat_brain.reporters import Reporter, ReporterSet
@@ -29,6 +31,13 @@ from neat_brain.statistics import fitness_summary
 from neat_brain.genome import ConnectionGene, Genome
 
 CONFIG_THRESHOLD = object()   # run(): "use config.fitness_threshold"
+
+
+def new_archive(config: NeatConfig) -> Optional[NoveltyArchive]:
+    """Make an empty novelty archive when selection needs one, else None."""
+    if config.selection == "fitness":
+        return None
+    return NoveltyArchive(config.novelty_archive_threshold)
 
 
 @dataclass(frozen=True)
@@ -74,6 +83,7 @@ class Population:
         self.solution: Optional[Solution] = None
         self.evaluations_before = 0
         self.stall = StallRecord()
+        self.novelty = new_archive(config)
 
     # ---------------------------------------------------------------- generation 0
     def _new_key(self) -> int:
@@ -174,12 +184,28 @@ class Population:
         results = [as_result(r, self.config.invalid_fitness) for r in results]
         for genome, result in zip(self.genomes, results):
             genome.fitness = result.fitness
+            genome.selection = None
             # What an evaluator wants kept with the genome (a champion file shows it).
             genome.metadata.update(result.info.get("genome_metadata") or {})
+        novelty_stats = self._score_novelty(results)
         eval_time = time.perf_counter() - start
         self.total_evaluations += len(self.genomes)
         self._update_best()
-        return self._statistics(results, eval_time)
+        return {**self._statistics(results, eval_time), **novelty_stats}
+
+    def _score_novelty(self, results: list[EvalResult]) -> dict:
+        """Under novelty selection: each genome's selection score, the archive updated."""
+        if self.novelty is None:
+            return {}
+        behaviours = behaviours_of(results)
+        novelty = self.novelty.novelty(behaviours, self.config.novelty_neighbours)
+        scores = selection_scores(self.config, [g.fitness for g in self.genomes], novelty)
+        for genome, score in zip(self.genomes, scores):
+            genome.selection = score
+        added = self.novelty.update(behaviours, novelty, self.config)
+        return {"novelty_max": max(novelty), "novelty_mean": math.fsum(novelty) / len(novelty),
+                "archive_size": len(self.novelty.behaviours), "archive_added": added,
+                "archive_threshold": self.novelty.threshold}
 
     def reproduce_generation(self, stats: dict, started: float) -> None:
         """Reproduce into the next generation and speciate it; completes ``stats``."""

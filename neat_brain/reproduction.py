@@ -1,6 +1,8 @@
 """Reproduction (section 3.3 of Stanley & Miikkulainen 2002).
 
-Explicit fitness sharing: a genome's adjusted fitness is its fitness divided
+Everything here ranks by :meth:`Genome.selection_score`: the fitness, or under novelty
+search the score ``neat_brain.novelty`` gave.  Explicit fitness sharing: a genome's
+adjusted fitness is its fitness divided
 by its species' size, so a species' summed adjusted fitness is its mean
 fitness, and offspring are allotted in proportion to it.  Species that have
 not improved for ``stagnation_generations`` stop reproducing (the species
@@ -61,7 +63,7 @@ def allot_offspring(breeding: list[Species], population_size: int) -> list[int]:
     Largest-remainder rounding makes the counts add up to the population size
     exactly and deterministically.
     """
-    shares = [sum(g.fitness for g in s.members) / len(s.members) for s in breeding]
+    shares = [sum(g.selection_score() for g in s.members) / len(s.members) for s in breeding]
     total = sum(shares)
     if total <= 0:
         shares = [1.0] * len(breeding)
@@ -94,7 +96,7 @@ def reproduce(species_set: SpeciesSet, config: NeatConfig, generation: int,
 
 def _ranked(species: Species) -> list[Genome]:
     # stable sort: equal fitness keeps member order, so runs are reproducible
-    return sorted(species.members, key=lambda g: g.fitness, reverse=True)
+    return sorted(species.members, key=lambda g: g.selection_score(), reverse=True)
 
 
 def _species_offspring(species: Species, count: int, breeding: list[Species],
@@ -104,7 +106,7 @@ def _species_offspring(species: Species, count: int, breeding: list[Species],
     children: list[Genome] = []
     if len(ranked) > config.elitism_min_species_size:
         elite = ranked[0].copy()
-        elite.fitness = None
+        elite.fitness = elite.selection = None
         children.append(elite)
     parents = ranked[:max(1, int(math.ceil(config.survival_threshold * len(ranked))))]
     others = [s for s in breeding if s is not species]
@@ -128,6 +130,6 @@ def _make_child(parents: list[Genome], other_species: list[Species], config: Nea
     else:
         child = mother.copy(key)
         mutate(child, config, rng, tracker)
-    child.fitness = None
+    child.fitness = child.selection = None
     child.metadata = {}
     return child

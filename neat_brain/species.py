@@ -80,7 +80,7 @@ class Species:
 
     def update_record(self, generation: int) -> float:
         """After evaluation: note an improvement; returns this generation's best."""
-        best = max(g.fitness for g in self.members)
+        best = max(g.selection_score() for g in self.members)
         if best > self.best_fitness:
             self.best_fitness = best
             self.last_improved = generation

@@ -75,6 +75,22 @@ def test_experiment_3_settings_run_the_same_through_the_graph(tmp_path):
     assert "control_step" in (tmp_path / "graph" / "config.yaml").read_text()
 
 
+def test_novelty_search_runs_the_same_through_the_graph(tmp_path):
+    """The behaviour crosses the sim's summary exactly: novelty, archive and runs agree."""
+    config = tmp_path / "novelty.yaml"
+    config.write_text("neat:\n  selection: blend\n  novelty_archive_threshold: 0.2\n"
+                      "  initial_population: random\n  weight_init_stdev: 0.3\n"
+                      "fitness:\n  behaviour_seconds: 4\n")
+    args = ["--config", str(config), *TINY, "--generations", "3"]
+    evolve(tmp_path, *args, "--name", "graph", domain_offset=16)
+    evolve(tmp_path, *args, "--name", "inproc", "--backend", "inprocess")
+    novelty = [[(r["novelty_max"], r["novelty_mean"], r["archive_size"], r["archive_threshold"])
+                for r in map(json.loads, (tmp_path / name / "stats.jsonl").read_text()
+                             .splitlines())] for name in ("graph", "inproc")]
+    assert novelty[0] == novelty[1] and novelty[0][-1][2] > 0
+    assert fitness_rows(tmp_path / "graph") == fitness_rows(tmp_path / "inproc")
+
+
 def test_resume_continues_exactly_as_if_uninterrupted(graph_run, tmp_path):
     evolve(tmp_path, *TINY, "--generations", "2", "--name", "split", "--backend", "inprocess")
     evolve(tmp_path, "--resume", str(tmp_path / "split"), "--generations", "4", "--workers", "2",
