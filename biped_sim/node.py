@@ -326,6 +326,9 @@ class SimNode(Node):
         waiting_on = (self.episode_id, self.pending_obs.step)
         if waiting_on != self._waiting_on:   # progress since the last tick: nothing lost
             self._waiting_on, self._resends = waiting_on, 0
+            # The manager's episode deadline counts from the last progress it heard of.
+            self.guard.publish_status({"episode_id": self.episode_id,
+                                       "step": self.pending_obs.step})
             return
         self._resends += 1
         self._publish_observation(self.pending_obs)

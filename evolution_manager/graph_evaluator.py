@@ -25,7 +25,11 @@ start-up is refused with the reason.
 
 A pair that dies (its process exits) or hangs (no answer before its deadline)
 is restarted and its genome goes back to the front of the queue; every genome
-ends with a score, or the run stops with an error after ``max_attempts``.
+ends with a score, or the run stops with an error after ``max_attempts``.  A
+running episode's deadline is ``graph.episode_timeout_s`` (30 s when 0) after the
+last progress its sim reported: the sim's status carries the episode's step about
+every ``resend_period_s`` while it advances, so an episode of any length on a
+machine of any speed lasts as long as it keeps moving.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from msg_config import ros as ros_contract
 
 
 MAX_FAILURES_IN_A_ROW = 5
+AUTOMATIC_EPISODE_TIMEOUT_S = 30.0   # graph.episode_timeout_s 0: no progress for 30 s
 # Per-episode counts the sim puts in its summary; they go into EvalResult.info too.
 EPISODE_COUNTS = ("dropped_messages", "rejected_mac", "malformed_messages")
 
@@ -76,6 +81,7 @@ class _Worker:
     job: int | None = None
     episode_id: str = ""
     deadline: float = 0.0
+    progress_step: int = 0             # running: the last step the sim's status reported
     summaries: dict = field(default_factory=dict)
     generation: int = 0                # bumps on restart: late answers of the old one are ignored
     resend_at: float = 0.0             # configuring, loading: when to send again
@@ -148,12 +154,9 @@ class GraphEvaluator:
         worker.deadline = time.monotonic() + self.config.graph.startup_timeout_s
 
     def _episode_timeout(self) -> float:
+        """How long a running episode may go without progress (its sim's status says)."""
         configured = self.config.graph.episode_timeout_s
-        if configured > 0:
-            return configured
-        # A substep costs about the same at any rate: more of them, more time.
-        rate = max(1.0, self.config.sim.physics_hz / 960)
-        return 5.0 + 0.005 * rate * self.config.episode.max_steps
+        return configured if configured > 0 else AUTOMATIC_EPISODE_TIMEOUT_S
 
     def use_world(self, config) -> None:
         """Score the next evaluate() call in this world (evolution_manager.worlds).
@@ -298,6 +301,7 @@ class GraphEvaluator:
             return
         worker.episode_id = future.result().message
         worker.state = "running"
+        worker.progress_step = 0
         worker.deadline = time.monotonic() + self._episode_timeout()
         summary = worker.summaries.pop(worker.episode_id, None)
         if summary is not None:  # the episode ended before the reset's answer arrived
@@ -329,6 +333,8 @@ class GraphEvaluator:
         worker.instances[role] = instance
         if role == "brain":
             self._count_brain_rejects(worker, instance, values)
+        elif self._progressed(worker, values):
+            worker.deadline = time.monotonic() + self._episode_timeout()
         want_role, counter = worker.awaiting
         if role != want_role or not counter or int(values.get("applied", 0)) < counter:
             return
@@ -337,6 +343,16 @@ class GraphEvaluator:
             worker.state = "idle"
         elif worker.state == "loading":
             self._reset(worker)
+
+    @staticmethod
+    def _progressed(worker: _Worker, values: dict) -> bool:
+        """Note a running episode's progress from its sim's status (True: it moved on)."""
+        step = values.get("step")
+        if worker.state != "running" or str(values.get("episode_id")) != worker.episode_id \
+                or not isinstance(step, int) or step <= worker.progress_step:
+            return False
+        worker.progress_step = step
+        return True
 
     def _trusted(self, worker: _Worker, msg, values: dict) -> bool:
         signature = ros_contract.status_signature(msg, worker.secret, auth.STATUS)

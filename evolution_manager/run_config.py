@@ -119,8 +119,8 @@ class GraphSettings:
                                        doc="a worker that does not answer a genome load, reset or "
                                            "settings request within this time is restarted")
     episode_timeout_s: float = setting(
-        0.0, minimum=0.0, doc="an episode with no progress for this long marks its worker dead "
-                              "(0 = automatic: 5 s + 5 ms per step)")
+        0.0, minimum=0.0, doc="an episode with no progress for this long (its sim reports its "
+                              "step about twice a second) marks its worker dead (0 = 30 s)")
     max_attempts: int = setting(5, minimum=1,
                                 doc="evaluation attempts per genome before giving up")
     secret_file: str = setting(

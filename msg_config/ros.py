@@ -593,8 +593,10 @@ class WorkerAuth:
             + ", ".join(f"{reason} {count}" for reason, count in sorted(new.items())))
         self.publish_status()
 
-    def publish_status(self) -> None:
+    def publish_status(self, progress: dict | None = None) -> None:
+        """Publish who this node is, what it applied, its rejects and any ``progress``."""
         values = {"instance": self.instance, "pid": os.getpid(),
                   "applied": self.applied_counter,
-                  **{f"rejected.{k}": v for k, v in sorted(self.rejects.items())}}
+                  **{f"rejected.{k}": v for k, v in sorted(self.rejects.items())},
+                  **(progress or {})}
         self._pub.publish(worker_status(self.role, values, self.secret))

@@ -284,6 +284,31 @@ def test_realtime_mode_runs_a_brain_at_the_control_rate(graph, reference, tmp_pa
     assert sim_times == sorted(sim_times) and sim_times[-1] > 0
 
 
+def test_an_episode_longer_than_the_timeout_lives_on_its_progress(graph, reference):
+    """The deadline counts from the sim's last progress report, not from the reset.
+
+    A 4,000-step episode takes several seconds (physics v2: over 1 ms a step on an idle
+    machine), the timeout is 3 s: only the sim's progress keeps it alive.
+    """
+    evaluator = graph["evaluator"]
+    long = override(CONFIG, **{"episode.max_steps": 4000, "graph.episode_timeout_s": 3.0,
+                               "episode.fall.enabled": False,
+                               "episode.both_feet_off.enabled": False})
+    genome = reference[0][:1]
+    [expected] = InProcessEvaluator(long, workers=1).evaluate(genome)
+    assert expected.info["steps"] == 4000
+    restarts = evaluator.restarts
+    evaluator.use_world(long)
+    try:
+        started = time.monotonic()
+        [result] = evaluator.evaluate(genome, timeout_s=HANG_GUARD_S)
+        took = time.monotonic() - started
+    finally:
+        evaluator.use_world(CONFIG)
+    assert evaluator.restarts == restarts, "a progressing episode was timed out"
+    assert same(result, expected) and took > 3.0, took
+
+
 def test_a_hung_worker_is_timed_out_restarted_and_its_genome_rescored(graph, reference):
     genomes, expected = reference
     evaluator = graph["evaluator"]
