@@ -4,8 +4,9 @@
 
 Same genomes, same episodes (termination rules off so every episode runs its
 full length): in-process serial (one core), in-process pool of W processes,
-the graph with one sim/brain pair, and the graph with W pairs.  Prints steps/s
-and the ratios the project tracks: graph(1 pair)/in-process >= 0.5 and
+the graph with one sim/brain pair under rclpy's SingleThreadedExecutor and under
+its EventsExecutor (the default), and the graph with W pairs.  Prints steps/s and
+the ratios the project tracks: graph(1 pair)/in-process >= 0.6 and
 graph(W pairs)/graph(1 pair) >= 0.9 W.  It also checks the fitness values
 are identical across backends.
 """
@@ -47,14 +48,15 @@ def timed(evaluate, genomes):
     return steps / elapsed, results
 
 
-def graph_rate(config, genomes, workers: int):
+def graph_rate(config, genomes, workers: int, executor: str = "events"):
     import rclpy
     from evolution_manager.graph_evaluator import GraphEvaluator
     from evolution_manager.workers import WorkerPair, stop_all
     if not rclpy.ok():
         rclpy.init()
-    node = rclpy.create_node(f"graph_benchmark_{workers}")
-    pairs = [WorkerPair(f"/bench{workers}_{k}") for k in range(workers)]
+    node = rclpy.create_node(f"graph_benchmark_{workers}_{executor}")
+    pairs = [WorkerPair(f"/bench{workers}_{executor}_{k}", executor=executor)
+             for k in range(workers)]
     for pair in pairs:
         pair.start()
     evaluator = GraphEvaluator(node, config, [p.namespace for p in pairs], pairs,
@@ -87,17 +89,21 @@ def main() -> int:
     pool.evaluate(genomes[:args.workers])
     inproc_w, _ = timed(pool.evaluate, genomes)
     pool.close()
+    classic_1, results_c = graph_rate(config, genomes, 1, "single_threaded")
     graph_1, results_1 = graph_rate(config, genomes, 1)
     graph_w, results_w = graph_rate(config, genomes, args.workers)
 
-    identical = all(a.fitness == b.fitness == c.fitness and a.info["steps"] == b.info["steps"]
-                    for a, b, c in zip(reference, results_1, results_w))
+    identical = all(a.fitness == b.fitness == c.fitness == d.fitness
+                    and a.info["steps"] == b.info["steps"] == d.info["steps"]
+                    for a, b, c, d in zip(reference, results_1, results_w, results_c))
     rows = [("in-process, 1 process", inproc_1),
             (f"in-process, {args.workers} processes", inproc_w),
+            ("graph, 1 pair, SingleThreaded", classic_1),
             ("graph, 1 sim/brain pair", graph_1), (f"graph, {args.workers} pairs", graph_w)]
     for label, rate in rows:
         print(f"  {label:<28} {rate:9.0f} control steps/s")
-    print(f"  graph 1 pair / in-process 1 process : {graph_1 / inproc_1:5.2f}   (goal >= 0.50)")
+    print(f"  graph 1 pair / in-process 1 process : {graph_1 / inproc_1:5.2f}   (goal >= 0.60)")
+    print(f"  EventsExecutor / SingleThreaded     : {graph_1 / classic_1:5.2f}   (1 pair)")
     print(f"  graph {args.workers} pairs / graph 1 pair       : {graph_w / graph_1:5.2f}   "
           f"(goal >= {0.9 * args.workers:.2f})")
     print(f"  in-process {args.workers} / in-process 1        : {inproc_w / inproc_1:5.2f}   "

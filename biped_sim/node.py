@@ -113,6 +113,7 @@ def check_marker_settings(overrides: dict) -> None:
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sim", **kwargs)
+        ros_contract.declare_executor_parameter(self)
         self._declare_parameters()
         self.guard = ros_contract.WorkerAuth(self, "sim")  # before the set callbacks: it declares
         self.sections = self._read_sections()

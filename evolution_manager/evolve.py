@@ -201,7 +201,8 @@ class GraphBackend:
             # A run id of its own: two runs on one ROS domain never share a namespace.
             run_id = new_run_id()
             namespaces = run_namespaces(config.graph.namespace_prefix, count, run_id)
-            self.pairs = [WorkerPair(ns, log_dir=log_dir, composed=composed) for ns in namespaces]
+            self.pairs = [WorkerPair(ns, log_dir=log_dir, composed=composed,
+                                     executor=config.graph.executor) for ns in namespaces]
             for pair in self.pairs:
                 pair.start()
             how = "composed in one process each" if composed else "two processes each"

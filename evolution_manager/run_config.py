@@ -37,6 +37,7 @@ from neat_brain.config import NeatConfig
 from msg_config.config import (ConfigError, flatten, from_mapping, load_yaml_file, setting,
                                to_mapping, unflatten)
 from msg_config.files import write_text_atomic
+from msg_config.interface import EXECUTORS
 from neat_brain.controller import OutputMap
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -113,6 +114,10 @@ class GraphSettings:
     telemetry_every: int = setting(
         0, minimum=0, doc="evolution workers publish joint_states/feet_x/com/clock every N steps "
                           "(0 = only at episode end): telemetry costs DDS time per step")
+    executor: str = setting(
+        EXECUTORS[0], choices=EXECUTORS,
+        doc="the executor of the worker pairs evolve starts: rclpy's EventsExecutor (events; "
+            "about 8x the lockstep round trips of the other) or its SingleThreadedExecutor")
     startup_timeout_s: float = setting(60.0, exclusive_minimum=0.0,
                                        doc="seconds to wait for a worker pair to appear")
     request_timeout_s: float = setting(10.0, exclusive_minimum=0.0,

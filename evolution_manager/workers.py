@@ -28,6 +28,7 @@ from pathlib import Path
 from msg_config import auth
 from msg_config.config import flatten, unflatten
 from msg_config.files import write_text_atomic
+from msg_config.interface import EXECUTORS
 
 PR_SET_PDEATHSIG = 1
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -138,6 +139,7 @@ class WorkerPair:
     authenticated: bool = True         # a fresh secret per start (no: as a user's nodes)
     secret: bytes | None = field(default=None, repr=False)
     past_pids: set = field(default_factory=set)  # of earlier starts: their late messages
+    executor: str = EXECUTORS[0]       # the nodes' executor (one of EXECUTORS)
 
     def start(self) -> None:
         self.stop()
@@ -145,13 +147,13 @@ class WorkerPair:
         self.secret = auth.new_secret() if self.authenticated else None
         # The run's settings come later, as parameters (GraphEvaluator): the same path
         # as for external workers.
-        sim_params = {"mode": "lockstep", "autostart": False}
+        sim_params = {"mode": "lockstep", "autostart": False, "executor": self.executor}
         if self.composed:
             self.processes = [self._spawn(node_command("evolution_manager.pair", self.namespace,
                                                        sim_params), "pair", self.secret)]
             return
         sim = node_command("biped_sim.node", self.namespace, sim_params)
-        brain = node_command("neat_brain.node", self.namespace)
+        brain = node_command("neat_brain.node", self.namespace, {"executor": self.executor})
         self.processes = [self._spawn(sim, "sim", self.secret),
                           self._spawn(brain, "brain", self.secret)]
 

@@ -135,6 +135,10 @@ SERVICES: dict[str, Endpoint] = {
 # (stale, duplicated, untagged, stray) is dropped.  In realtime the sim labels
 # its observations "realtime:<episode_id>:<step>" (information only: it takes
 # whatever targets arrive); the brain uses either to reset at a new episode.
+# The executors a node process can spin with (its read-only `executor` parameter):
+# rclpy's EventsExecutor (the default) and its SingleThreadedExecutor.
+EXECUTORS = ("events", "single_threaded")
+
 LOCKSTEP_TAG_PREFIX = "lockstep:"
 REALTIME_TAG_PREFIX = "realtime:"
 

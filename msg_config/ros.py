@@ -27,41 +27,84 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from msg_config import auth
 from msg_config.config import ConfigError, flatten, from_mapping, to_mapping, unflatten
-from msg_config.interface import (LOCKSTEP_TAG_PREFIX, QOS_PROFILES, SERVICES, TOPICS, make_tag,
-                                  parse_any_tag, parse_tag)
+from msg_config.interface import (EXECUTORS, LOCKSTEP_TAG_PREFIX, QOS_PROFILES, SERVICES,
+                                  TOPICS, make_tag, parse_any_tag, parse_tag)
+
+
+SPIN_PERIOD_S = 0.25   # how soon a node process notices a shutdown with nothing to do
 
 
 def run_nodes(*node_classes, args=None) -> int:
     """Run a node process (its main): init, spin the nodes in one executor, shut down cleanly.
 
     One class is a plain node (`ros2 run biped_sim sim`); several are composed in
-    one process, like a ROS component container (evolution_manager.pair).
+    one process, like a ROS component container (evolution_manager.pair).  The
+    executor is rclpy's EventsExecutor by default (``-p executor:=events``): it
+    waits in C++ and keeps no wait set to rebuild per callback, about 8 times the
+    lockstep round trips per second of the SingleThreadedExecutor measured here
+    (benchmarks/graph_throughput.py); ``-p executor:=single_threaded`` is rclpy's
+    classic one, kept for comparison and as a fallback.
     """
     import sys
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     rclpy.init(args=args if args is not None else sys.argv)
-    executor = SingleThreadedExecutor()
+    executor = None
     nodes = []
     code = 0
     try:
         for cls in node_classes:
             nodes.append(cls())
-            executor.add_node(nodes[-1])
-        executor.spin()
+        executor = make_executor(executor_choice(nodes))
+        for node in nodes:
+            executor.add_node(node)
+        # spin_once in a loop, never spin(): the Jazzy EventsExecutor's spin() busy-waits
+        # and does not return at shutdown (measured: 78 % of a core, SIGTERM ignored).
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except auth.SecretError as exc:  # a clear refusal, not a traceback
         print(f"error: {exc}", file=sys.stderr)
         code = 2
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
     finally:
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         for node in nodes:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
     return code
+
+
+def declare_executor_parameter(node) -> None:
+    """Declare the read-only ``executor`` parameter (before any on-set callback refuses it)."""
+    node.declare_parameter("executor", EXECUTORS[0], ParameterDescriptor(
+        description="the executor this node's process spins with: 'events' (rclpy's "
+                    "EventsExecutor, fast) or 'single_threaded' (rclpy's classic one)",
+        read_only=True))
+
+
+def executor_choice(nodes) -> str:
+    """Return the first node's ``executor`` parameter (ConfigError if it names none)."""
+    value = nodes[0].get_parameter("executor").value if nodes[0].has_parameter("executor") \
+        else EXECUTORS[0]
+    if value not in EXECUTORS:
+        raise ConfigError("ROS parameters", "executor", f"one of {', '.join(EXECUTORS)}", value)
+    return value
+
+
+def make_executor(kind: str):
+    """Build the executor named ``kind`` (one of EXECUTORS)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor()
 
 
 def qos(profile_key: str) -> QoSProfile:

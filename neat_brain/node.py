@@ -99,6 +99,7 @@ def genome_request(params) -> dict | None:
 class BrainNode(Node):
     def __init__(self, **kwargs):
         super().__init__("brain", **kwargs)
+        ros_contract.declare_executor_parameter(self)
         self.declare_parameter("genome_file", "", ParameterDescriptor(
             description="path of a genome JSON file to run (with its output_map); setting it "
                         "at run time loads it"))
