@@ -89,10 +89,13 @@ def first_full_episode(rows: list[dict]) -> int | None:
 
 
 def validate(run_dir: Path) -> dict:
+    """Give the champion's validity report (``validate`` exits 1 for an invalid gait)."""
     done = subprocess.run([sys.executable, "-m", "evolution_manager.validate",
                            str(run_dir / "champion.json"), "--json"], cwd=ROOT,
-                          capture_output=True, text=True, check=True,
+                          capture_output=True, text=True,
                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    if done.returncode not in (0, 1):
+        raise RuntimeError(f"validate failed on {run_dir}: {done.stderr.strip()}")
     return json.loads(done.stdout)
 
 
