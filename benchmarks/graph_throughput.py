@@ -1,6 +1,7 @@
 """Control steps per second through the node graph vs in-process, measured side by side.
 
     python benchmarks/graph_throughput.py [--genomes 8] [--steps 1500] [--workers W]
+                                         [--physics physics_v1]
 
 Same genomes, same episodes (termination rules off so every episode runs its
 full length): in-process serial (one core), in-process pool of W processes,
@@ -24,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from evolution_manager.biped_task import InProcessEvaluator  # noqa: E402
 from evolution_manager.run_config import RunConfig, override  # noqa: E402
+from evolution_manager.validate import with_physics  # noqa: E402
 from neat_brain.genome import Genome, fully_connected  # noqa: E402
 
 
@@ -75,13 +77,17 @@ def main() -> int:
     parser.add_argument("--genomes", type=int, default=8)
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--physics", help="a physics fragment over the defaults, e.g. "
+                                          "physics_v1 (cheap steps: the graph's own cost shows)")
     args = parser.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", "88")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     config = benchmark_config(args.steps)
+    if args.physics:
+        config = with_physics(config, args.physics)
     genomes = benchmark_genomes(args.genomes)
     print(f"{args.genomes} genomes x {args.steps} control steps, {args.workers} workers, "
-          f"{os.cpu_count()} cores")
+          f"{os.cpu_count()} cores, physics {args.physics or 'default (v2)'}")
 
     serial = InProcessEvaluator(config, workers=1)
     inproc_1, reference = timed(serial.evaluate, genomes)
