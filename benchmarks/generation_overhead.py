@@ -60,11 +60,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{row['evolve_time']:11.3f} {share:6.1%}")
     same = all({k: a[k] for k in COMPARED} == {k: b[k] for k in COMPARED}
                for a, b in zip(*rows.values()))
-    graph = sum(r["evaluations"] for r in rows["graph"]) / sum(r["eval_time"]
-                                                                for r in rows["graph"])
-    inproc = sum(r["evaluations"] for r in rows["inprocess"]) / sum(
-        r["eval_time"] for r in rows["inprocess"])
-    print(f"  graph / in-process evaluations per second: {graph / inproc:.2f}")
+    rate = {backend: sum(r["evaluations"] for r in table) / sum(r["eval_time"] for r in table)
+            for backend, table in rows.items()}
+    print(f"  graph / in-process evaluations per second: {rate['graph'] / rate['inprocess']:.2f}")
     print(f"  the same fitness rows on both backends: {same}")
     return 0 if same else 1
 
