@@ -78,7 +78,10 @@ class EpisodeResult:
     behaviour: tuple = ()
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """Give the result as JSON-ready data (the behaviour as a list, as JSON reads it)."""
+        data = dataclasses.asdict(self)
+        data["behaviour"] = list(self.behaviour)
+        return data
 
 
 class GaitCounter:
