@@ -117,7 +117,8 @@ class GraphSettings:
     executor: str = setting(
         EXECUTORS[0], choices=EXECUTORS,
         doc="the executor of the worker pairs evolve starts: rclpy's EventsExecutor (events; "
-            "about 8x the lockstep round trips of the other) or its SingleThreadedExecutor")
+            "1.6x a pair's control steps under physics v1, measured) or its "
+            "SingleThreadedExecutor")
     startup_timeout_s: float = setting(60.0, exclusive_minimum=0.0,
                                        doc="seconds to wait for a worker pair to appear")
     request_timeout_s: float = setting(10.0, exclusive_minimum=0.0,

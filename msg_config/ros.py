@@ -40,10 +40,11 @@ def run_nodes(*node_classes, args=None) -> int:
     One class is a plain node (`ros2 run biped_sim sim`); several are composed in
     one process, like a ROS component container (evolution_manager.pair).  The
     executor is rclpy's EventsExecutor by default (``-p executor:=events``): it
-    waits in C++ and keeps no wait set to rebuild per callback, about 8 times the
-    lockstep round trips per second of the SingleThreadedExecutor measured here
-    (benchmarks/graph_throughput.py); ``-p executor:=single_threaded`` is rclpy's
-    classic one, kept for comparison and as a fallback.
+    waits in C++ and keeps no wait set to rebuild per callback: measured here, 7.9x
+    the SingleThreadedExecutor's round trips in a bare ping-pong and 1.6x a pair's
+    control steps under physics v1 (docs/performance.md).  ``-p
+    executor:=single_threaded`` is rclpy's classic one, kept for comparison and as a
+    fallback.
     """
     import sys
 
@@ -65,10 +66,7 @@ def run_nodes(*node_classes, args=None) -> int:
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except auth.SecretError as exc:  # a clear refusal, not a traceback
-        print(f"error: {exc}", file=sys.stderr)
-        code = 2
-    except ConfigError as exc:
+    except (auth.SecretError, ConfigError) as exc:  # a clear refusal, not a traceback
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     finally:
@@ -91,8 +89,7 @@ def declare_executor_parameter(node) -> None:
 
 def executor_choice(nodes) -> str:
     """Return the first node's ``executor`` parameter (ConfigError if it names none)."""
-    value = nodes[0].get_parameter("executor").value if nodes[0].has_parameter("executor") \
-        else EXECUTORS[0]
+    value = nodes[0].get_parameter("executor").value
     if value not in EXECUTORS:
         raise ConfigError("ROS parameters", "executor", f"one of {', '.join(EXECUTORS)}", value)
     return value
