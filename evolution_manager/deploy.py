@@ -96,6 +96,7 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from msg_config import ros as ros_contract
 
     genome = deployable(genome_path)
     params = sim_settings_parameters(genome)
@@ -107,8 +108,7 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
     with tempfile.TemporaryDirectory() as tmp:
         pair = _start_pair(namespace, genome_path, write_params_file(Path(tmp) / "sim.yaml",
                                                                      params), Path(tmp))
-        if not rclpy.ok():
-            rclpy.init(args=None)
+        ros_contract.init_for_command()
         node = rclpy.create_node("deploy")
         executor = SingleThreadedExecutor()
         executor.add_node(node)

@@ -179,10 +179,10 @@ class GraphBackend:
                  composed: bool = True):
         import rclpy
         from evolution_manager.graph_evaluator import GraphEvaluator, discover_worker_namespaces
+        from msg_config import ros as ros_contract
         self.rclpy = rclpy
         self.config = config
-        if not rclpy.ok():
-            rclpy.init(args=None)
+        ros_contract.init_for_command()
         # The manager node shows the run's effective settings as read-only parameters.
         self.node = rclpy.create_node("evolution_manager", use_global_arguments=False)
         declare_run_parameters(self.node, config)
@@ -339,15 +339,19 @@ def run_generations(run: RunDirectory, population, config: RunConfig, args, say)
         reporters.append(ProgressReporter(config.run.generations, population.generation, say))
     reporters.append(ThresholdReporter(config.run.fitness_threshold, say))
     backend = make_backend(config, args, run, say)
-    aborted = False
     try:
         population.run(backend, config.run.generations - population.generation, reporters,
                        fitness_threshold=config.run.fitness_threshold)
     except KeyboardInterrupt:
-        aborted = True
+        try:
+            backend.close(abort=True)
+        except Exception as exc:  # noqa: BLE001 - the user must see the interrupt, not this
+            say(f"[evolve] while stopping the workers after Ctrl-C: {exc}")
         raise
-    finally:
-        backend.close(abort=aborted)
+    except BaseException:
+        backend.close()
+        raise
+    backend.close()
 
 
 def _sigterm_as_interrupt(_signum, _frame):
@@ -363,7 +367,8 @@ def ros_parameter_values(argv: list[str]) -> dict:
     if "--ros-args" not in argv:
         return {}
     import rclpy
-    rclpy.init(args=argv)
+    from msg_config import ros as ros_contract
+    ros_contract.init_for_command(argv)
     node = rclpy.create_node("evolution_manager",
                              automatically_declare_parameters_from_overrides=True)
     try:

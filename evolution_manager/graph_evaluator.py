@@ -39,7 +39,6 @@ import time
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-import rclpy
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import SingleThreadedExecutor
 
@@ -491,8 +490,3 @@ def discover_worker_namespaces(node, timeout_s: float,
         executor.remove_node(node)
         executor.shutdown()
     return found if not wanted else [ns for ns in wanted if ns in found]
-
-
-def init_ros(args=None) -> None:
-    if not rclpy.ok():
-        rclpy.init(args=args)

@@ -34,6 +34,23 @@ from msg_config.interface import (EXECUTORS, LOCKSTEP_TAG_PREFIX, QOS_PROFILES, 
 SPIN_PERIOD_S = 0.25   # how soon a node process notices a shutdown with nothing to do
 
 
+def init_for_command(args=None) -> None:
+    """Initialise rclpy for a command that owns Ctrl-C (evolve, deploy): no rclpy signal handler.
+
+    rclpy's SIGINT handler shuts the context down at once, from a thread of its
+    own, while Python's KeyboardInterrupt is still on its way: the command's
+    clean-up (its last spin, stopping its workers) then failed with "the given
+    context is not valid" and Ctrl-C read as a failed evaluation (seen under
+    load).  Without it, Ctrl-C is a KeyboardInterrupt and nothing else, and the
+    command shuts rclpy down itself once its workers are stopped.  Does nothing
+    if rclpy is already initialised.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    if not rclpy.ok():
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+
 def run_nodes(*node_classes, args=None) -> int:
     """Run a node process (its main): init, spin the nodes in one executor, shut down cleanly.
 

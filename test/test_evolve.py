@@ -116,8 +116,10 @@ def test_ctrl_c_stops_children_and_leaves_a_resumable_checkpoint(tmp_path):
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, output
     assert "--resume" in output
-    time.sleep(0.5)
-    assert not [pid for pid in workers if os.path.exists(f"/proc/{pid}")], "children left"
+    deadline = time.monotonic() + 30   # stopped before evolve exits: only the reaping may lag
+    while [pid for pid in workers if os.path.exists(f"/proc/{pid}")]:
+        assert time.monotonic() < deadline, "children left"
+        time.sleep(0.2)
     done = sorted(p.name for p in checkpoints.iterdir())
     # Every checkpoint on disk is complete JSON, and resume picks up after the last.
     for name in done:
@@ -127,6 +129,37 @@ def test_ctrl_c_stops_children_and_leaves_a_resumable_checkpoint(tmp_path):
            "--workers", "2", "--no-render", "--quiet", domain_offset=12)
     rows = fitness_rows(tmp_path / "stopped")
     assert [r[0] for r in rows] == list(range(last + 1))
+
+
+def test_ctrl_c_is_the_commands_own_not_rclpys():
+    """Keep Python's Ctrl-C: rclpy's handler shuts the context down before it lands.
+
+    The manager's clean-up then failed on the dead context, and Ctrl-C read as
+    "evaluation failed" (a full run under load): evolve and deploy keep Python's
+    handler.
+    """
+    probe = "\n".join([
+        "import os, signal, rclpy",
+        "from rclpy.executors import SingleThreadedExecutor",
+        "from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options",
+        "from msg_config import ros",
+        "ros.init_for_command()",
+        "print(get_current_signal_handlers_options() == SignalHandlerOptions.NO)",
+        "node = rclpy.create_node('probe')",
+        "executor = SingleThreadedExecutor()",
+        "executor.add_node(node)",
+        "try:",
+        "    os.kill(os.getpid(), signal.SIGINT)",
+        "    executor.spin_once(timeout_sec=5)",
+        "except KeyboardInterrupt:",
+        "    executor.spin_once(timeout_sec=0.01)  # clean-up still has its context",
+        "    print(rclpy.ok())",
+        "rclpy.shutdown()"])
+    env = dict(os.environ, PYTHONPATH=str(ROOT), ROS_DOMAIN_ID=str(domain_for(12)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert done.stdout.split() == ["True", "True"], done.stdout + done.stderr
 
 
 def test_bad_config_is_refused_with_file_and_key(tmp_path):
