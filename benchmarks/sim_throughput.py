@@ -4,15 +4,17 @@
 
 1. Episode: EpisodeRunner with a fixed controller (the standing targets), so the
    cost includes the muscle PID at every substep, sensors and termination checks.
-2. Raw: the same model and world, the same substeps per control step, only
-   ``stepSimulation`` calls (no PID, no sensors).  Without muscles the body sags,
-   and a heap costs more to solve than a standing body, so the raw loop restores
-   the standing state every ``--raw-restore`` control steps (restore not timed) to
-   keep its contacts like the standing episode's.
-3. Ratio = episode control steps/s over raw control steps/s (goal >= 0.90).
-4. Also: the time spent inside ``stepSimulation`` during the episode itself (same
-   states, so the fairest baseline: a limp body is cheaper to solve than one
-   held upright against its joint limits), and its share of the episode's time.
+2. Raw: the same model, world and states: the episode's own torques, recorded
+   per substep, replayed open loop (``setJointMotorControlArray`` and
+   ``stepSimulation`` only, no muscle law, no sensors, no rules), checked to end
+   in the episode's final state bit for bit.
+3. Ratio = episode control steps/s over raw control steps/s (issue #10's goal:
+   >= 0.60 at the default physics).
+4. Also: the time spent inside ``stepSimulation`` during the episode itself, and
+   the old baseline, limp stepping (no torques) with the standing state restored
+   every ``--raw-restore`` control steps (restore not timed): a sagging body is a
+   different, cheaper problem for the solver than one held upright (its rate
+   moved from 384 to 678 steps/s between two runs), so it is printed only.
 
 5. Per muscle model (``--muscle-models pid_v1,hill``, side by side in one run): the
    episode rate and the cost of one ``Muscles.compute`` call (one physics substep,
@@ -85,7 +87,71 @@ def physics_share(runner: EpisodeRunner, steps: int) -> tuple[float, float]:
     return steps / timed.elapsed, timed.elapsed / total
 
 
+class _FreeLaw:
+    """Stands in for the muscles: hands out recorded torques, as if the law cost nothing."""
+
+    def __init__(self, muscles, torques):
+        self.muscles, self.torques = muscles, iter(torques)
+
+    def __getattr__(self, name):
+        return getattr(self.muscles, name)
+
+    def compute_list(self, _target, _angle, _velocity):
+        return next(self.torques)
+
+
+def episode_and_replay(runner: EpisodeRunner, steps: int) -> tuple[float, float, float]:
+    """(episode, raw, free-law episode) control steps/s of one standing episode, back to back.
+
+    The episode records every substep's torques (one list append per substep,
+    counted in the episode's time).  Raw: from the same reset, only
+    ``setJointMotorControlArray`` (those torques) and ``stepSimulation`` run, no
+    muscle law, no sensors, no rules.  Free law: the episode again with the
+    muscle law replaced by the recorded torques (sensors, rules, joint reads
+    all kept): the bound a muscle law of zero cost would reach.  Both must end
+    in the episode's final state bit for bit (checked), so the engine solved
+    the very same contacts and limits each time.  They run back to back, since
+    this machine's speed drifts by a third within a minute.
+    """
+    torques: list = []
+    runner.substep_observer = lambda _skeleton, forces: torques.append(forces)
+    targets = runner.standing_pose
+    sk = runner.skeleton
+    runner.reset()
+    start = time.perf_counter()
+    for _ in range(steps):
+        runner.step(targets)
+    episode = time.perf_counter() - start
+    runner.substep_observer = None
+    final = sk.joint_states_now()
+    runner.reset()
+    cid, robot, ids, torque = sk.client, sk.robot, sk.joint_ids, p.TORQUE_CONTROL
+    start = time.perf_counter()
+    for forces in torques:
+        p.setJointMotorControlArray(robot, ids, torque, forces=forces, physicsClientId=cid)
+        p.stepSimulation(physicsClientId=cid)
+    replay = time.perf_counter() - start
+    _same_state(final, sk.joint_states_now(), "the raw replay")
+    muscles, runner.muscles = runner.muscles, _FreeLaw(runner.muscles, torques)
+    try:
+        runner.reset()
+        start = time.perf_counter()
+        for _ in range(steps):
+            runner.step(targets)
+        free = time.perf_counter() - start
+    finally:
+        runner.muscles = muscles
+    _same_state(final, sk.joint_states_now(), "the free-law episode")
+    return steps / episode, steps / replay, steps / free
+
+
+def _same_state(expected, got, what: str) -> None:
+    if not all((a == b).all() for a, b in zip(expected, got)):
+        raise SystemExit(f"{what} diverged from the episode: the baseline would not be fair")
+
+
 def raw_rate(runner: EpisodeRunner, steps: int, restore_every: int) -> float:
+    """Limp stepping (no torques), the standing state restored every ``restore_every`` steps."""
     sk = runner.skeleton
     cid, substeps = sk.client, sk.substeps
     elapsed, done = 0.0, 0
@@ -202,7 +268,8 @@ def main(argv=None) -> int:
     parser.add_argument("--solver-iterations", type=int, default=None)
     parser.add_argument("--raw-restore", type=int, default=10,
                         help="raw loop: restore the standing state every N control steps")
-    parser.add_argument("--repeats", type=int, default=3, help="best of N (less noise)")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="rounds per figure (best rate, median ratio)")
     parser.add_argument("--sweep", default=None,
                         help="comma-separated solver iteration counts: quality + speed table")
     parser.add_argument("--muscle-models", default="pid_v1,hill",
@@ -215,16 +282,26 @@ def main(argv=None) -> int:
         solver_iterations=args.solver_iterations)
     runner = EpisodeRunner(sim=sim, episode=EpisodeConfig(max_steps=10 ** 9).only_rules())
     episode_rate(runner, 200)   # warm-up
-    ep = max(episode_rate(runner, args.steps) for _ in range(args.repeats))
+    rounds = [episode_and_replay(runner, args.steps) for _ in range(args.repeats)]
+    ratios = sorted(ep / replay for ep, replay, _ in rounds)
+    bounds = sorted(free / replay for _, replay, free in rounds)
+    ep, replay = max(r[0] for r in rounds), max(r[1] for r in rounds)
     raw = max(raw_rate(runner, args.steps, args.raw_restore) for _ in range(args.repeats))
     own, share = max(physics_share(runner, args.steps) for _ in range(args.repeats))
     print(f"model: standing targets, {sim.physics_hz} Hz physics, {sim.control_hz} Hz control "
-          f"({sim.substeps} substeps), solver_iterations={sim.solver_iterations}")
-    print(f"episode (PID every substep + sensors): {ep:10.1f} control steps/s")
-    print(f"raw stepSimulation, same substeps:     {raw:10.1f} control steps/s")
-    print(f"ratio episode/raw:                     {ep / raw:10.3f}  (goal >= 0.90)")
-    print(f"stepSimulation alone on the episode's own states: {own:10.1f} control steps/s; "
-          f"the physics is {100 * share:.1f} % of the episode's time (ratio {ep / own:.3f})")
+          f"({sim.substeps} substeps), solver_iterations={sim.solver_iterations}, "
+          f"muscles {sim.muscle_model}")
+    print(f"episode (muscles every substep + sensors + rules): {ep:8.1f} control steps/s (best)")
+    print(f"raw stepping, the episode's torques replayed:     {replay:8.1f} control steps/s "
+          "(best)")
+    print(f"ratio episode/raw, each pair back to back:         {ratios[len(ratios) // 2]:8.3f}  "
+          f"median of {len(ratios)} ({', '.join(f'{r:.3f}' for r in ratios)}; goal >= 0.60)")
+    print(f"  the same with a muscle law of zero cost (its torques replayed): ratio "
+          f"{bounds[len(bounds) // 2]:.3f} ({', '.join(f'{r:.3f}' for r in bounds)})")
+    print(f"  stepSimulation timed inside the episode: {own:.1f} steps/s, {100 * share:.1f} % "
+          f"of its time")
+    print(f"  limp stepping (no torques, standing state restored every {args.raw_restore} "
+          f"steps), an easier problem than a body held up: {raw:.1f} steps/s")
     runner.close()
     if args.muscle_models:
         compare_muscle_models(sim, args.muscle_models.split(","), args.steps, args.repeats)

@@ -9,6 +9,8 @@ anti-windup), so the muscle can always overpower its own integral.
 
 from __future__ import annotations
 
+import ast
+
 import numpy as np
 
 from msg_config.fixed_math import exp_lines, fixed_exp, generated_namespace
@@ -44,6 +46,9 @@ class Muscles:
         self._gains = tuple(zip(*(a.tolist() for a in (
             self.kp, self._ki_dt, self.kd, self._low, self._high, self._weakest,
             self.strength))))
+        self._law = unrolled_law(_pid_joint_lines(),
+                                 [dict(zip(SERVO_GAINS, g)) for g in self._gains],
+                                 "integral, target, angle, velocity", "pid_law")
         self.reset()
 
     def reset(self) -> None:
@@ -70,8 +75,8 @@ class Muscles:
 
     def compute_list(self, target, angle, velocity) -> list[float]:
         """Return the torques for one substep as a list of floats (the skeleton's path)."""
-        self._torque = _pid_law(self._gains, self._integral, _floats(target), _floats(angle),
-                                _floats(velocity))
+        self._torque = self._law(self._integral, _floats(target), _floats(angle),
+                                 _floats(velocity))
         return self._torque
 
 
@@ -90,9 +95,11 @@ ECCENTRIC_SLOPE_FACTOR = 7.56
 # ------------------------------------------------- the laws, each formula written once
 #
 # Each formula is a list of source lines (floats only), compiled into the per-value
-# helpers below and, unrolled over a joint's servo and both its muscles, into the
-# loops that run 11 joints every substep (_pid_law, _hill_law): one definition, and
-# no function call inside those loops (the exponential is fixed_exp's own lines).
+# helpers below, into the reference loops over the joints (_pid_law, _hill_law) and,
+# once per muscle set, into the same lines unrolled over its 11 joints with their
+# constants written in (unrolled_law), which is what runs every substep: one
+# definition, and no function call inside the law (the exponential is fixed_exp's
+# own lines).
 
 def _servo_lines(out: str) -> list[str]:
     """Source lines: ``out`` = the torque-limited PID of joint ``j``, its integral clamped."""
@@ -146,29 +153,48 @@ def _muscle_lines(row: int) -> list[str]:
             f"side{row} = on{row}[j] = a * pk{row} * f"]
 
 
-SERVO_GAINS = "(kp, ki_dt, kd, low, high, weakest, strongest)"
+SERVO_GAINS = ("kp", "ki_dt", "kd", "low", "high", "weakest", "strongest")
+MUSCLE_CONSTANTS = ("x", "s", "sl", "c", "pk", "rs", "ro", "pt")   # + row: x0 ... pt1
+
+
+def _pid_joint_lines() -> list[str]:
+    """Source lines of one joint ``j`` of the PID law; its torque goes to ``tau``."""
+    return ["q = angle[j]", "qd = velocity[j]", *_servo_lines("tau")]
+
+
+def _hill_joint_lines() -> list[str]:
+    """Source lines of one joint ``j`` of the hill law; its torque goes to ``tau``."""
+    return ["q = angle[j]", "qd = velocity[j]", *_servo_lines("u"), "command[j] = u",
+            *_muscle_lines(0), *_muscle_lines(1),
+            *_passive_lines("rs1", "ro1", "pt1", "q", "p1"),
+            *_passive_lines("rs0", "ro0", "pt0", "q", "p0"),
+            "passive[j] = p = p1 - p0", "tau = side0 - side1 + p"]
+
+
+HILL_STATE = "integral, target, angle, velocity, act0, act1, on0, on1, passive, command"
 
 
 def _law_source() -> str:
-    """Source of the two helpers and of the per-substep loops over the joints."""
-    rows = ", ".join(f"(x{r}, s{r}, sl{r}, c{r}, pk{r}, rs{r}, ro{r}, pt{r})" for r in (0, 1))
-    joint = ["    q = angle[j]", "    qd = velocity[j]"]
-    hill = [f"for j, ({SERVO_GAINS}, {rows}) in enumerate(joints):", *joint,
-            *("    " + line for line in _servo_lines("u") + ["command[j] = u"]
-              + _muscle_lines(0) + _muscle_lines(1)
-              + _passive_lines("rs1", "ro1", "pt1", "q", "p1")
-              + _passive_lines("rs0", "ro0", "pt0", "q", "p0")),
-            "    passive[j] = p = p1 - p0", "    out.append(side0 - side1 + p)"]
-    pid = [f"for j, {SERVO_GAINS} in enumerate(gains):", *joint,
-           *("    " + line for line in _servo_lines("u")), "    out.append(u)"]
+    """Source of the two helpers and of the reference loops over the joints.
+
+    The loops take each joint's constants as arguments; the muscles run the
+    same lines unrolled, with the constants written in (:func:`unrolled_law`).
+    """
+    rows = ", ".join(f"({', '.join(c + str(r) for c in MUSCLE_CONSTANTS)})" for r in (0, 1))
+    gains = f"({', '.join(SERVO_GAINS)})"
+
+    def loop(head, lines):
+        return [f"for j, {head} in enumerate(joints):", *("    " + line for line in lines),
+                "    out.append(tau)"]
     blocks = {
         "torque_velocity_factor(speed, slope, curvature, gain)":
             _torque_velocity_lines("speed", "slope", "curvature", "f") + ["return f"],
         "passive_side(rate_sign, rate_offset, torque, angle)":
             _passive_lines("rate_sign", "rate_offset", "torque", "angle", "p") + ["return p"],
-        "pid_law(gains, integral, target, angle, velocity)": ["out = []", *pid, "return out"],
-        "hill_law(joints, integral, target, angle, velocity, rise, fall, gain, act0, act1,"
-        " on0, on1, passive, command)": ["out = []", *hill, "return out"],
+        "pid_law(joints, integral, target, angle, velocity)":
+            ["out = []", *loop(gains, _pid_joint_lines()), "return out"],
+        f"hill_law(joints, rise, fall, gain, {HILL_STATE})":
+            ["out = []", *loop(f"({gains}, {rows})", _hill_joint_lines()), "return out"],
     }
     return "".join(f"def {head}:\n" + "".join(f"    {line}\n" for line in body)
                    for head, body in blocks.items())
@@ -183,6 +209,43 @@ passive_side = _LAW["passive_side"]
 passive_side.__doc__ = "Return one side's passive torque magnitude (N m) at ``angle``."
 _pid_law = _LAW["pid_law"]
 _hill_law = _LAW["hill_law"]
+
+
+class _WriteIn(ast.NodeTransformer):
+    """Replace the names of one joint's constants (and ``j``) by their values; rename some."""
+
+    def __init__(self, values: dict, renames: dict):
+        self.values, self.renames = values, renames
+
+    def visit_Name(self, node):
+        if isinstance(node.ctx, ast.Load) and node.id in self.values:
+            return ast.copy_location(ast.Constant(self.values[node.id]), node)
+        if node.id in self.renames:
+            return ast.copy_location(ast.Name(self.renames[node.id], node.ctx), node)
+        return node
+
+
+def unrolled_law(joint_lines: list[str], joints: list[dict], state: str, name: str):
+    """Compile ``joint_lines`` once per joint, each joint's constants written in.
+
+    ``joints[j]`` maps constant names to floats.  The same operations on the same
+    floats in the same order as the reference loop (a float's repr reads back as
+    the same float, and CPython folds only constant-with-constant operations,
+    with the same IEEE arithmetic), so the same bits; but no loop, no tuple
+    unpacking and no list building per substep: about a third of the law's time.
+    The function takes ``state`` and returns the torques as a list.
+    """
+    body = []
+    for j, values in enumerate(joints):
+        tree = ast.parse("\n".join(joint_lines))
+        tree = _WriteIn({**values, "j": j}, {"tau": f"tau{j}"}).visit(tree)
+        body += [f"# joint {j}", *ast.unparse(ast.fix_missing_locations(tree)).splitlines()]
+    torques = ", ".join(f"tau{j}" for j in range(len(joints)))
+    source = "\n".join([f"def {name}({state}):", *("    " + line for line in body),
+                        f"    return [{torques}]"]) + "\n"
+    namespace = generated_namespace()
+    exec(compile(source, f"<biped_sim.muscles:{name}>", "exec"), namespace)  # noqa: S102
+    return namespace[name]
 
 
 class HillMuscles(Muscles):
@@ -241,6 +304,11 @@ class HillMuscles(Muscles):
         self._muscles = tuple(tuple(tuple(c[j][row] for c in columns) for row in (0, 1))
                               for j in range(self.kp.size))
         self._joints = tuple((gains, *rows) for gains, rows in zip(self._gains, self._muscles))
+        law_constants = {"rise": self._rise, "fall": self._fall, "gain": self._plateau_gain}
+        self._law = unrolled_law(_hill_joint_lines(), [
+            {**dict(zip(SERVO_GAINS, gains)), **law_constants,
+             **{f"{c}{row}": v for row in (0, 1) for c, v in zip(MUSCLE_CONSTANTS, rows[row])}}
+            for gains, *rows in self._joints], HILL_STATE, "hill_law")
 
     def reset(self) -> None:
         """Zero the PID integral, the activations and the torque."""
@@ -262,9 +330,8 @@ class HillMuscles(Muscles):
 
     def compute_list(self, target, angle, velocity) -> list[float]:
         """Return the joint torques of one substep as floats; also kept in ``torque``."""
-        self._torque = _hill_law(self._joints, self._integral, _floats(target),
-                                 _floats(angle), _floats(velocity), self._rise, self._fall,
-                                 self._plateau_gain, *self._activation, *self._active,
+        self._torque = self._law(self._integral, _floats(target), _floats(angle),
+                                 _floats(velocity), *self._activation, *self._active,
                                  self._passive, self._command)
         return self._torque
 

@@ -264,3 +264,35 @@ def test_hill_episodes_have_the_same_bits_without_numpy_simd_kernels():
     plain, left_on = _hill_probe(NPY_DISABLE_CPU_FEATURES=" ".join(features))
     assert left_on == "[]"   # the setting took effect
     assert plain == default
+
+
+@pytest.mark.parametrize("kind", ["pid_v1", "hill"])
+def test_the_unrolled_law_gives_the_reference_loops_bits(model, kind):
+    """The muscles run their law unrolled with its constants written in: same bits as the loop.
+
+    Random states over the whole range, velocities that saturate the Hill curve
+    both ways, angles past the passive limits and a NaN now and then: every
+    torque, integral, activation and diagnostic equal, bit for bit.
+    """
+    from biped_sim import muscles as laws
+    fast, slow = make_muscles(kind, model, 1 / 960), make_muscles(kind, model, 1 / 960)
+    rng = np.random.default_rng(7)
+    for step in range(3000):
+        target = rng.uniform(-2.5, 2.5, N).tolist()
+        angle = rng.uniform(-3.5, 3.5, N).tolist()
+        velocity = (rng.normal(0.0, 25.0, N) * rng.choice([0.01, 1.0, 10.0])).tolist()
+        if step % 301 == 0:
+            angle[step % N] = math.nan
+        got = fast.compute_list(target, tuple(angle), tuple(velocity))
+        if kind == "pid_v1":
+            want = laws._pid_law(slow._gains, slow._integral, target, angle, velocity)
+            pairs = [(got, want), (fast._integral, slow._integral)]
+        else:
+            want = laws._hill_law(slow._joints, slow._rise, slow._fall, slow._plateau_gain,
+                                  slow._integral, target, angle, velocity, *slow._activation,
+                                  *slow._active, slow._passive, slow._command)
+            pairs = [(got, want), (fast._integral, slow._integral),
+                     (fast._passive, slow._passive), (fast._command, slow._command),
+                     *zip(fast._activation, slow._activation), *zip(fast._active, slow._active)]
+        for a, b in pairs:
+            assert [x.hex() for x in a] == [x.hex() for x in b], step
