@@ -75,6 +75,8 @@ setup(
         # in a plain venv they come from these PyPI wheels.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "test": ["pytest"],
+        # evolve --backend dask: episodes on a Dask distributed cluster.
+        "cluster": ["dask[distributed]"],
     },
     zip_safe=True,
 )

@@ -4,6 +4,7 @@
     python -m evolution_manager.evolve --config paper_exp1 --workers 2
     python -m evolution_manager.evolve --resume runs/quick-seed1-...
     python -m evolution_manager.evolve --backend inprocess # same episodes, no ROS
+    python -m evolution_manager.evolve --backend dask --address tcp://head:8786  # a cluster
 
 It also runs as the ROS node `evolution_manager`: every RunConfig key is a
 parameter (``--ros-args -p run.generations:=20`` or ``--params-file``); the
@@ -25,7 +26,7 @@ from neat_brain.genome import GenomeFormatError
 from neat_brain.population import Population
 from neat_brain.reporters import Reporter
 from neat_brain.statistics import StatsError
-from evolution_manager.run_config import (DEFAULT_PRESET, RunConfig, config_digest,
+from evolution_manager.run_config import (BACKENDS, DEFAULT_PRESET, RunConfig, config_digest,
                                           load_run_config, override, result_settings,
                                           save_run_config)
 from evolution_manager.biped_task import InProcessEvaluator
@@ -49,7 +50,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--workers", type=int, help="parallel worker pairs (default: core count)")
     parser.add_argument("--seed", type=int, help="random seed")
     parser.add_argument("--max-steps", type=int, help="control steps per episode")
-    parser.add_argument("--backend", choices=("graph", "inprocess"), help="where episodes run")
+    parser.add_argument("--backend", choices=BACKENDS, help="where episodes run")
+    parser.add_argument("--address", metavar="tcp://HOST:8786",
+                        help="--backend dask: the scheduler to use (default: a local cluster)")
     parser.add_argument("--external-workers", nargs="?", const="", metavar="NS[,NS...]",
                         help="use sim/brain pairs already running on this ROS domain "
                              "(all that are found, or the listed namespaces)")
@@ -67,7 +70,7 @@ def cli_overrides(args: argparse.Namespace) -> dict:
     pairs = {"run.generations": args.generations, "neat.population_size": args.population,
              "run.workers": args.workers, "seed": args.seed, "episode.max_steps": args.max_steps,
              "run.backend": args.backend, "run.output_dir": args.output_dir, "run.name": args.name,
-             "run.init_from": args.init_from}
+             "run.init_from": args.init_from, "run.address": args.address}
     if args.no_render:
         pairs["run.render"] = False
     return {k: v for k, v in pairs.items() if v is not None}
@@ -243,6 +246,9 @@ def make_backend(config: RunConfig, args, run: RunDirectory, say):
     if config.run.backend == "inprocess":
         say(f"[evolve] in-process backend, {config.run.workers or os.cpu_count()} process(es)")
         return InProcessEvaluator(config, config.run.workers)
+    if config.run.backend == "dask":
+        from evolution_manager.cluster import DaskEvaluator
+        return DaskEvaluator(config, config.run.address, config.run.workers, say)
     return GraphBackend(config, args.external_workers, run.path / "logs", say,
                         composed=not args.separate_processes)
 

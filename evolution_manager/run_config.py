@@ -42,6 +42,7 @@ from neat_brain.controller import OutputMap
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 DEFAULT_PRESET = "quick"
+BACKENDS = ("graph", "inprocess", "dask")
 OUTPUT_MAP_MODES = ("widened", "limits")
 DEFAULT_MARGIN = 0.05  # the paper presets use 0.02 (see the README)
 MAX_WORKERS = 256
@@ -83,8 +84,11 @@ class BrainConfig:
 @dataclass(frozen=True)
 class RunSettings:
     generations: int = setting(450, minimum=1, doc="generations to evolve")
-    backend: str = setting("graph", choices=("graph", "inprocess"),
-                           doc="evaluate through the ROS node graph or in-process (process pool)")
+    backend: str = setting("graph", choices=BACKENDS,
+                           doc="evaluate through the ROS node graph, in-process (process pool) "
+                               "or on a Dask distributed cluster (pip install .[cluster])")
+    address: str = setting("", doc="backend dask: the scheduler's address (tcp://HOST:8786); "
+                                   "empty = a local cluster of `workers` processes")
     workers: int = setting(0, minimum=0, maximum=MAX_WORKERS,
                            doc="parallel evaluators (sim+brain pairs); 0 = core count")
     checkpoint_every: int = setting(1, minimum=1, doc="write a checkpoint every N generations")
