@@ -2,12 +2,14 @@
 
     python benchmarks/generation_overhead.py [--config paper_exp1] [--generations 2]
                                              [--workers W] [--max-steps N]
+                                             [--backends inprocess,graph,dask]
 
-Runs the real ``evolve`` twice on the same seed, ``--backend inprocess`` and the
-node graph, and prints per generation: evaluations per second, and the share of the
-generation's wall time spent outside evaluation (speciation and reproduction: the
-stats rows' ``evolve_time``; goal at most 5 %), with a check that both backends
-gave the same fitness row.  Nothing is written outside a temporary folder.
+Runs the real ``evolve`` on the same seed with each of ``--backends`` (default
+in-process and the node graph; ``dask`` too if installed), and prints per
+generation: evaluations per second, and the share of the generation's wall time
+spent outside evaluation (speciation and reproduction: the stats rows'
+``evolve_time``; goal at most 5 %), with a check that every backend gave the
+first one's fitness rows.  Nothing is written outside a temporary folder.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BACKENDS = ("inprocess", "graph")
+BACKENDS = ("inprocess", "graph", "dask")
 COMPARED = ("best_fitness", "mean_fitness", "num_species", "termination_reasons")
 
 
@@ -46,9 +48,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--generations", type=int, default=2)
     parser.add_argument("--workers", type=int, default=0, help="default: the core count")
     parser.add_argument("--max-steps", type=int, default=0, help="default: the preset's")
+    parser.add_argument("--backends", default="inprocess,graph",
+                        help=f"comma-separated, the first is the reference; of {BACKENDS}")
     args = parser.parse_args(argv)
+    backends = args.backends.split(",")
     with tempfile.TemporaryDirectory() as tmp:
-        rows = {backend: run(backend, args, Path(tmp)) for backend in BACKENDS}
+        rows = {backend: run(backend, args, Path(tmp)) for backend in backends}
     print(f"{args.config}, {args.generations} generation(s), {os.cpu_count()} cores")
     print(f"  {'backend':<10} {'gen':>3} {'evals':>6} {'eval s':>8} {'evals/s':>8} "
           f"{'reproduce s':>11} {'share':>6}")
@@ -58,12 +63,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {backend:<10} {row['generation']:>3} {row['evaluations']:>6} "
                   f"{row['eval_time']:8.1f} {row['evaluations'] / row['eval_time']:8.2f} "
                   f"{row['evolve_time']:11.3f} {share:6.1%}")
+    reference = rows[backends[0]]
     same = all({k: a[k] for k in COMPARED} == {k: b[k] for k in COMPARED}
-               for a, b in zip(*rows.values()))
+               for table in rows.values() for a, b in zip(reference, table))
     rate = {backend: sum(r["evaluations"] for r in table) / sum(r["eval_time"] for r in table)
             for backend, table in rows.items()}
-    print(f"  graph / in-process evaluations per second: {rate['graph'] / rate['inprocess']:.2f}")
-    print(f"  the same fitness rows on both backends: {same}")
+    for backend in backends[1:]:
+        print(f"  {backend} / {backends[0]} evaluations per second: "
+              f"{rate[backend] / rate[backends[0]]:.2f}")
+    print(f"  the same fitness rows on every backend: {same}")
     return 0 if same else 1
 
 
