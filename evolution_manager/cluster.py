@@ -50,8 +50,12 @@ def episode_task(config_json: str, genome_json: str) -> str:
     return json.dumps([result.fitness, result.info])
 
 
-def missing_engine_message() -> str:
-    return ("the dask backend needs Dask distributed: pip install '.[cluster]' "
+def engine_missing() -> str:
+    """Say what to install for the dask backend ('' when Dask distributed is importable)."""
+    import importlib.util
+    if importlib.util.find_spec("distributed") is not None:
+        return ""
+    return ("--backend dask needs Dask distributed: pip install '.[cluster]' "
             "(or pip install 'dask[distributed]')")
 
 
@@ -59,10 +63,9 @@ class DaskEvaluator:
     """Scores genomes as Dask tasks; ``evaluate`` keeps the genomes' order."""
 
     def __init__(self, config, address: str = "", workers: int = 0, say=print):
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError as exc:
-            raise RuntimeError(missing_engine_message()) from exc
+        if engine_missing():
+            raise RuntimeError(engine_missing())
+        from distributed import Client, LocalCluster
         self.cluster = None
         if address:
             self.client = Client(address, timeout=config.graph.startup_timeout_s)

@@ -285,6 +285,10 @@ class Interrupted(KeyboardInterrupt):
 
 
 def evolve(config: RunConfig, args, say=print) -> RunDirectory:
+    if config.run.backend == "dask":   # before anything is written
+        from evolution_manager.cluster import engine_missing
+        if engine_missing():
+            raise UsageError(engine_missing())
     run = None
     try:
         run, population = open_run(config, args, say)

@@ -316,3 +316,14 @@ def test_draw_errors_are_one_line(tmp_path, capsys):
     hostile.write_text(genome.read_text().replace('"num_inputs": 2', '"num_inputs": 1000000'))
     assert draw.main([str(hostile), "--out", str(tmp_path / "h.png")]) == 2
     assert "num_inputs" in capsys.readouterr().err
+
+
+def test_the_dask_backend_without_dask_says_what_to_install_and_writes_nothing(
+        tmp_path, monkeypatch, capsys):
+    import importlib.util
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *rest: None if name == "distributed" else real(name, *rest))
+    err = _one_line_error(capsys, 2, ["--output-dir", str(tmp_path), *TINY, "--backend", "dask",
+                                      "--name", "r"])
+    assert "pip install '.[cluster]'" in err and not (tmp_path / "r").exists()

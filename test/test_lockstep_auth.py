@@ -278,6 +278,58 @@ class Hijacker:
         self.attacks += 1
 
 
+def test_a_forgery_in_the_window_the_sim_waits_in_is_rejected_by_its_mac(run):
+    """The sim's MAC check, made certain: the forgery arrives while the sim waits on its step.
+
+    Here the test is the brain: for each observation it sends a forgery (the right tag,
+    a MAC made with another secret), then the real, signed answer, from one publisher,
+    so the sim takes them in that order.  (Against a real brain, which usually answers
+    first, a forgery lands in that window only now and then.)
+    """
+    secret, stranger = auth.new_secret(), auth.new_secret()
+    namespace = "/lone_sim"
+    pair = WorkerPair(namespace)
+    pair.processes = [pair._spawn(node_command("biped_sim.node", namespace, {
+        "episode.max_steps": 5, "episode.fall.enabled": False,
+        "episode.target_out_of_limits.enabled": False,
+        "episode.both_feet_off.enabled": False, "episode.feet_behind.enabled": False}),
+        "sim", secret)]
+    answered: set = set()
+    summaries: list = []
+    answer = [0.2] * 11
+    with intruder_in(run[1]) as brain:
+        targets = brain.publisher(namespace, "target_angles")
+
+        def on_observation(msg) -> None:
+            tag = ros_contract.array_tag(msg)
+            if tag is None or tag in answered:   # a re-send: answered already
+                return
+            answered.add(tag)
+            label = msg.layout.dim[0].label
+            targets.publish(ros_contract.signed_array(answer, label, stranger, auth.TARGETS))
+            targets.publish(ros_contract.signed_array(answer, label, secret, auth.TARGETS))
+        brain.subscribe(namespace, "foot_contacts", on_observation)
+        brain.subscribe(namespace, "episode", summaries.append)
+        brain.thread.start()
+        try:
+            brain_spin_until(lambda: summaries)
+        finally:
+            pair.stop()
+    summary = ros_contract.parse_episode_status(summaries[0])
+    assert summary["steps"] == 5 and summary["reason"] == "max_steps", summary
+    assert summary["rejected_mac"] == 5, summary       # one forgery per step, each refused
+
+
+def brain_spin_until(predicate) -> None:
+    """Wait (on the intruder's own thread doing the spinning) until ``predicate()``."""
+    import time
+    give_up = time.monotonic() + HANG_GUARD_S
+    done = threading.Event()
+    while not predicate():
+        assert time.monotonic() < give_up, "no episode summary: is the sim running?"
+        done.wait(0.05)
+
+
 def test_forged_copied_and_replayed_lockstep_messages_change_nothing(run, reference):
     manager, domain = run
     genomes, expected = reference
@@ -293,7 +345,10 @@ def test_forged_copied_and_replayed_lockstep_messages_change_nothing(run, refere
         manager.spin_until(lambda: manager.evaluator.counts["brain_rejected_mac"]
                            and manager.evaluator.counts["brain_out_of_order"])
     assert all(same(a, b) for a, b in zip(results, expected + expected)), (results, expected)
-    assert counts["rejected_mac"] > 0 and counts["dropped_messages"] > 0, counts
+    # A forgery reaches the sim's MAC check only if it lands between an observation and
+    # the brain's answer, a race the brain usually wins (one fresh-clone run: 0 of 2,744
+    # forgeries): the check itself is made certain by the test above.
+    assert counts["dropped_messages"] > 0, counts
     assert counts["rejected_summaries"] > 0, counts
     assert sum(r.info["rejected_mac"] for r in results) == counts["rejected_mac"]
     assert all(p.alive() for p in manager.pairs)

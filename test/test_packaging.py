@@ -122,6 +122,10 @@ ROSDEP_KEYS = {**{name: name for name in ROS_MODULES},
 # ... and its PyPI distribution, for `pip install .` (the ROS ones come with the "ros" extra).
 PIP_NAMES = {"numpy": "numpy", "yaml": "pyyaml", "PIL": "pillow", "matplotlib": "matplotlib",
              "pybullet": "pybullet", "rosbags": "rosbags"}
+# Optional: imported only inside a function, for one feature, and installed with a setup.py
+# extra (module -> (extra, PyPI requirement)); package.xml cannot say "optional", so it
+# does not name them, and the code says which extra to install when one is missing.
+OPTIONAL_IMPORTS = {"distributed": ("cluster", "dask[distributed]")}
 
 
 def installed_sources():
@@ -159,7 +163,8 @@ def required_dependencies() -> tuple[dict[str, dict[str, set[str]]], list[str]]:
     for package, path in installed_sources():
         name = str(path.relative_to(ROOT))
         for module in imported_packages(path) | packages_named(path):
-            if module in sys.stdlib_module_names or module == package:
+            if module in sys.stdlib_module_names or module == package \
+                    or module in OPTIONAL_IMPORTS:
                 continue
             key = module if module in OWN_PACKAGES else ROSDEP_KEYS.get(module)
             if key is None:
@@ -182,6 +187,33 @@ def test_every_import_of_the_installed_code_has_a_known_dependency_key():
     _, unknown = required_dependencies()
     assert not unknown, (f"{unknown}: add the rosdep key (ROSDEP_KEYS) and the PyPI name "
                          "(PIP_NAMES) here, then the dependency to package.xml and setup.py")
+
+
+def top_level_imports(path: Path) -> set[str]:
+    """Top-level packages imported at a module's top level (not inside a function)."""
+    import ast
+    found = set()
+    for node in ast.parse(path.read_text(), str(path)).body:
+        if isinstance(node, ast.Import):
+            found.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def test_optional_imports_are_lazy_and_come_with_their_extra():
+    """An optional engine must not break `import` without it, and `.[extra]` installs it."""
+    import ast
+    eager = [f"{path.relative_to(ROOT)} imports {module} at its top level"
+             for _, path in installed_sources() for module in sorted(top_level_imports(path))
+             if module in OPTIONAL_IMPORTS]
+    assert not eager, eager
+    tree = ast.parse((ROOT / "setup.py").read_text())
+    extras = next(ast.literal_eval(k.value) for node in ast.walk(tree)
+                  if isinstance(node, ast.Call) for k in node.keywords
+                  if k.arg == "extras_require")
+    for module, (extra, requirement) in OPTIONAL_IMPORTS.items():
+        assert requirement in extras.get(extra, []), f"setup.py extras_require[{extra!r}]"
 
 
 def test_package_xml_declares_every_third_party_import():
