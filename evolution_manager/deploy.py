@@ -161,20 +161,32 @@ def _one_episode(node, executor, namespace, timeouts, pair, recorder) -> dict:
     _spin_until(executor, up, start_timeout_s, pair,
                 f"the sim/brain pair did not answer within {start_timeout_s:g} s "
                 f"(--start-timeout; no {namespace}/{srv_name} service seen with {discovery})")
-    recorder.start()
-    future = reset.call_async(srv_type.Request())
-    _spin_until(executor, future.done, start_timeout_s, pair,
-                f"the sim did not answer {namespace}/{srv_name} within {start_timeout_s:g} s")
-    episode_id = future.result().message
-    _spin_until(executor, lambda: episode_id in summaries, timeout_s, pair,
-                f"the episode did not finish within {timeout_s:g} s (--timeout)")
-    # Each topic has its own DDS reader: the summary may come before the recorder's copy
-    # of it, or before the last answers and markers.  The bag waits for all of them.
-    _spin_until(executor, lambda: not recorder.missing(summaries[episode_id]), start_timeout_s,
-                pair, lambda: "the recorder still misses messages ("
-                f"{', '.join(recorder.missing(summaries[episode_id]))}) "
-                f"{start_timeout_s:g} s after the episode's end")
-    return summaries[episode_id]
+    for attempt in range(1, EPISODE_ATTEMPTS + 1):
+        recorder.start()
+        future = reset.call_async(srv_type.Request())
+        _spin_until(executor, future.done, start_timeout_s, pair,
+                    f"the sim did not answer {namespace}/{srv_name} within {start_timeout_s:g} s")
+        episode_id = future.result().message
+        _spin_until(executor, lambda: episode_id in summaries, timeout_s, pair,
+                    f"the episode did not finish within {timeout_s:g} s (--timeout)")
+        summary = summaries[episode_id]
+        # Each topic has its own DDS reader: the summary may come before the recorder's
+        # copy of it, or before the last answers and markers.  The bag waits for them all,
+        # unless some can never come (a reader the writer matched only after the start).
+        _spin_until(executor, lambda: not recorder.missing(summary)
+                    or recorder.joined_late(summary), start_timeout_s,
+                    pair, lambda: "the recorder still misses messages ("
+                    f"{', '.join(recorder.missing(summary))}) "
+                    f"{start_timeout_s:g} s after the episode's end")
+        late = recorder.joined_late(summary)
+        if not late:
+            recorder.keep_only(episode_id)
+            return summary
+        if attempt < EPISODE_ATTEMPTS:
+            print(f"[deploy] the recorder was matched late by {', '.join(late)} (discovery "
+                  f"is per reader): recording the episode again (attempt {attempt + 1})",
+                  file=sys.stderr)
+    raise DeployError(f"the recorder missed the start of {EPISODE_ATTEMPTS} episodes")
 
 
 def _spin_until(executor, predicate, timeout_s: float, pair, why: str) -> None:
@@ -205,6 +217,9 @@ def _last_words(pair, lines: int = 1, exited_only: bool = True) -> str:
 
 # ------------------------------------------------------------------------- the bag
 
+EPISODE_ATTEMPTS = 3   # episodes deploy --bag runs at most to record one from its start
+
+
 class EpisodeRecorder:
     """Every message of an episode's topics, each with the episode's sim time (ns).
 
@@ -234,7 +249,22 @@ class EpisodeRecorder:
         return all(sub.get_publisher_count() > 0 for sub in self._subscriptions)
 
     def start(self) -> None:
+        """Record from now on, starting empty."""
+        self.messages = []
         self.recording = True
+
+    def keep_only(self, episode_id: str) -> None:
+        """Drop what a previous attempt's episode left arriving late."""
+        from msg_config import ros as ros_contract
+
+        def ours(key, msg) -> bool:
+            if key == "episode":
+                return str(ros_contract.parse_episode_status(msg).get("episode_id")) == episode_id
+            if key == "markers":   # sim time only: a stray one of an earlier attempt would stay
+                return True
+            tag = ros_contract.array_step(msg)
+            return bool(tag) and tag[0] == episode_id
+        self.messages = [m for m in self.messages if ours(m[2], m[3])]
 
     def _keep(self, key: str, msg) -> None:
         if self.recording:
@@ -256,6 +286,11 @@ class EpisodeRecorder:
         Every step's observation and answer, the summary itself and, with markers on,
         one marker set every ``markers_every`` steps from step 0 to the last.
         """
+        return [f"{len(wanted - held)} on {self.topics[key][0]}"
+                for key, wanted, held in self._steps(summary) if wanted - held]
+
+    def _steps(self, summary: dict):
+        """(key, wanted, held) per recorded topic: steps (or the episode id) of ``summary``."""
         from msg_config import ros as ros_contract
         steps = int(summary.get("steps", 0))
         episode_id = str(summary.get("episode_id"))
@@ -272,8 +307,19 @@ class EpisodeRecorder:
         wanted = {"episode": {episode_id}, "foot_contacts": set(range(steps)),
                   "target_angles": set(range(steps)),
                   "markers": set(range(0, steps + 1, self.markers_every or steps + 1))}
-        return [f"{len(wanted[key] - held[key])} on {self.topics[key][0]}"
-                for key in self.topics if wanted[key] - held[key]]
+        return [(key, wanted[key], held[key]) for key in self.topics]
+
+    def joined_late(self, summary: dict) -> list[str]:
+        """Name the topics whose start of the episode can never arrive now ([]: none).
+
+        A writer delivers reliably and in order, but only to the readers it has matched:
+        a step missing below one that is here was sent before this reader was matched.
+        """
+        late = []
+        for key, wanted, held in self._steps(summary):
+            if key != "episode" and held and any(step < max(held) for step in wanted - held):
+                late.append(self.topics[key][0])
+        return late
 
     def counts(self) -> dict[str, int]:
         """Messages kept per topic name."""

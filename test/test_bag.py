@@ -242,3 +242,42 @@ def test_the_recorder_waits_for_every_message_of_the_episode_not_only_the_summar
             assert recorder.missing(summary) == []
         finally:
             node.destroy_node()
+
+
+def test_a_recorder_matched_after_the_start_is_told_from_a_slow_one(monkeypatch):
+    """Steps missing below one that came can never come: deploy records the episode again.
+
+    A writer sends reliably and in order, but only to the readers it has matched, and
+    discovery is per reader: a fresh-clone CI run once bagged an episode whose first 6
+    answers the brain had sent before it knew the recorder.
+    """
+    import rclpy
+    from evolution_manager.deploy import BAG_TOPICS, EpisodeRecorder
+    from graph_helpers import private_context
+    from msg_config import ros as ros_contract
+
+    with private_context(monkeypatch, 73) as ctx:
+        node = rclpy.create_node("late_recorder_test", context=ctx)
+        try:
+            recorder = EpisodeRecorder(node, "/t", BAG_TOPICS, 60.0)
+            recorder.start()
+            summary = {"episode_id": "e-1", "steps": 4, "reason": "max_steps"}
+            for step in range(4):
+                recorder._keep("foot_contacts", ros_contract.lockstep_array([1.0], "e-1", step))
+            for step in (2, 3):   # the answers of steps 0 and 1 went out before the match
+                recorder._keep("target_angles", ros_contract.lockstep_array([0.0], "e-1", step))
+            assert recorder.joined_late(summary) == ["/t/biped/target_angles"]
+            recorder.start()                          # the next attempt starts empty
+            for step in (0, 1):
+                recorder._keep("target_angles", ros_contract.lockstep_array([0.0], "e-1", step))
+            assert recorder.joined_late(summary) == []  # only the last steps still to come
+            assert recorder.missing(summary) == ["4 on /t/biped/foot_contacts",
+                                                 "2 on /t/biped/target_angles",
+                                                 "1 on /t/biped/episode"]
+            recorder.start()
+            recorder._keep("target_angles", ros_contract.lockstep_array([0.0], "e-1", 0))
+            recorder._keep("target_angles", ros_contract.lockstep_array([0.0], "e-2", 0))
+            recorder.keep_only("e-2")
+            assert [ros_contract.array_step(m[3]) for m in recorder.messages] == [("e-2", 0)]
+        finally:
+            node.destroy_node()
