@@ -47,13 +47,18 @@ import biped_sim.skeleton as skeleton_module  # noqa: E402
 from evolution_manager.run_config import load_run_config  # noqa: E402
 
 
-def episode_rate(runner: EpisodeRunner, steps: int) -> float:
+def standing_episode_s(runner: EpisodeRunner, steps: int) -> float:
+    """Seconds ``steps`` control steps of a standing episode take, from a reset."""
     targets = runner.standing_pose
     runner.reset()
     start = time.perf_counter()
     for _ in range(steps):
         runner.step(targets)
-    return steps / (time.perf_counter() - start)
+    return time.perf_counter() - start
+
+
+def episode_rate(runner: EpisodeRunner, steps: int) -> float:
+    return steps / standing_episode_s(runner, steps)
 
 
 class _TimedPybullet:
@@ -115,13 +120,8 @@ def episode_and_replay(runner: EpisodeRunner, steps: int) -> tuple[float, float,
     """
     torques: list = []
     runner.substep_observer = lambda _skeleton, forces: torques.append(forces)
-    targets = runner.standing_pose
     sk = runner.skeleton
-    runner.reset()
-    start = time.perf_counter()
-    for _ in range(steps):
-        runner.step(targets)
-    episode = time.perf_counter() - start
+    episode = standing_episode_s(runner, steps)
     runner.substep_observer = None
     final = sk.joint_states_now()
     runner.reset()
@@ -134,11 +134,7 @@ def episode_and_replay(runner: EpisodeRunner, steps: int) -> tuple[float, float,
     _same_state(final, sk.joint_states_now(), "the raw replay")
     muscles, runner.muscles = runner.muscles, _FreeLaw(runner.muscles, torques)
     try:
-        runner.reset()
-        start = time.perf_counter()
-        for _ in range(steps):
-            runner.step(targets)
-        free = time.perf_counter() - start
+        free = standing_episode_s(runner, steps)
     finally:
         runner.muscles = muscles
     _same_state(final, sk.joint_states_now(), "the free-law episode")

@@ -87,11 +87,15 @@ FORBIDDEN_IMPORTS = {"biped_sim": {"neat_brain", "evolution_manager"},
                      "neat_brain": {"biped_sim", "evolution_manager"}}
 
 
-def imported_packages(path: Path) -> set[str]:
-    """Top-level package of every import statement in a module, wherever it stands."""
+def imported_packages(path: Path, top_level_only: bool = False) -> set[str]:
+    """Top-level package of every import statement in a module, wherever it stands.
+
+    ``top_level_only``: only the imports at the module's top level (not in a function).
+    """
     import ast
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    tree = ast.parse(path.read_text(), str(path))
+    for node in (tree.body if top_level_only else ast.walk(tree)):
         if isinstance(node, ast.Import):
             found.update(alias.name.split(".")[0] for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
@@ -189,23 +193,12 @@ def test_every_import_of_the_installed_code_has_a_known_dependency_key():
                          "(PIP_NAMES) here, then the dependency to package.xml and setup.py")
 
 
-def top_level_imports(path: Path) -> set[str]:
-    """Top-level packages imported at a module's top level (not inside a function)."""
-    import ast
-    found = set()
-    for node in ast.parse(path.read_text(), str(path)).body:
-        if isinstance(node, ast.Import):
-            found.update(alias.name.split(".")[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
-            found.add(node.module.split(".")[0])
-    return found
-
-
 def test_optional_imports_are_lazy_and_come_with_their_extra():
     """An optional engine must not break `import` without it, and `.[extra]` installs it."""
     import ast
     eager = [f"{path.relative_to(ROOT)} imports {module} at its top level"
-             for _, path in installed_sources() for module in sorted(top_level_imports(path))
+             for _, path in installed_sources()
+             for module in sorted(imported_packages(path, top_level_only=True))
              if module in OPTIONAL_IMPORTS]
     assert not eager, eager
     tree = ast.parse((ROOT / "setup.py").read_text())
