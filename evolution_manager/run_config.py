@@ -292,6 +292,24 @@ def preset_path(name_or_path: str | os.PathLike) -> Path:
     return candidate
 
 
+PHYSICS_V1 = "physics_v1"
+
+
+def physics_name(sim: SimConfig) -> str:
+    """Name the physics ``sim`` runs: 'v1' (physics_v1.yaml), 'v2' (the defaults) or 'custom'.
+
+    A physics is the settings physics_v1.yaml states; the rest of ``sim`` (when a
+    touch is read, the body) belongs to the run.  Results say which physics made
+    them, so that a number is never read under the wrong one.
+    """
+    stated = resolve_extends(CONFIG_DIR / f"{PHYSICS_V1}.yaml")["sim"]
+    references = {"v1": load_run_config(PHYSICS_V1).sim, "v2": SimConfig()}
+    for name, reference in references.items():
+        if all(getattr(sim, key) == getattr(reference, key) for key in stated):
+            return name
+    return "custom"
+
+
 def load_run_config(name_or_path: str | os.PathLike = DEFAULT_PRESET) -> RunConfig:
     path = preset_path(name_or_path)
     return from_mapping(RunConfig, resolve_extends(path), source=path)

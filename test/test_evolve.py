@@ -300,6 +300,12 @@ def test_init_from_starts_a_new_stage_from_another_runs_population(graph_run, tm
     assert (tmp_path / "results" / "seed7" / "stage1" / "stats.jsonl").read_text() == \
         (graph_run / "stats.jsonl").read_text()
     assert "| 4+2 |" in (tmp_path / "results" / "table.md").read_text()
+    # It is judged (the validity report beside it) and names its physics.
+    assert row["physics"] == "v2" and isinstance(row["valid"], bool)
+    report = (tmp_path / "results" / "seed7" / "validate.txt").read_text()
+    assert report.splitlines()[-1] == "physically valid: " + (
+        "yes" if row["valid"] else f"no ({', '.join(row['failed'])})")
+    assert (tmp_path / "results" / "table.md").read_text().startswith("Physics v2")
     # A population bred for other inputs is refused before anything is written.
     done = evolve(tmp_path, *inproc, "--init-from", str(graph_run), "--name", "wrong",
                   "--config", "walker", check=False)

@@ -1,7 +1,8 @@
 """The committed results reproduce.
 
 Every champion in ``results/`` walks again, in process, exactly the distance,
-steps and ending its table row (and the README) reports.
+steps and ending its table row (and the README) reports; a row with a validity
+verdict gets the same verdict and the same report (``validate.txt``) again.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from evolution_manager.biped_task import replay_episode  # noqa: E402
+from evolution_manager.results import judge  # noqa: E402
 from evolution_manager.run_config import load_run_config  # noqa: E402
 from neat_brain.genome import load_genome  # noqa: E402
 
@@ -37,3 +39,16 @@ def test_a_committed_champion_replays_its_table_row(experiment, row):
     result = replay_episode(champion, config)
     assert (result["fitness"], result["steps"], result["reason"], result["gait_steps"]) == \
         (row["distance_m"], row["steps"], row["reason"], row["gait_steps"])
+
+
+JUDGED = [(name, row) for name, row in ROWS if "valid" in row]
+
+
+@pytest.mark.parametrize("experiment, row", JUDGED,
+                         ids=[f"{name}-seed{row['seed']}" for name, row in JUDGED])
+def test_a_judged_champion_keeps_its_verdict_and_report(experiment, row):
+    config = load_run_config(RESULTS / experiment / "config.yaml")
+    seed_dir = RESULTS / experiment / f"seed{row['seed']}"
+    validity, report = judge(load_genome(seed_dir / "champion.json"), config)
+    assert validity == {key: row[key] for key in validity}
+    assert (seed_dir / "validate.txt").read_text() == "\n".join(report) + "\n"

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -26,7 +27,7 @@ from biped_sim.render import StandController  # noqa: E402
 from biped_sim.skeleton import Skeleton  # noqa: E402
 from evolution_manager.biped_task import replay_episode  # noqa: E402
 from evolution_manager.run_config import (CONFIG_DIR, RunConfig, load_run_config,  # noqa: E402
-                                          override, resolve_extends)
+                                          override, physics_name, resolve_extends)
 from evolution_manager.validate import (format_report, genome_settings,  # noqa: E402
                                         high_frequency_share, lead_changes, main,
                                         validate_controller, validate_genome, with_physics)
@@ -60,14 +61,21 @@ def test_physics_v1_states_every_engine_setting_at_bullets_defaults():
 
 def test_every_committed_result_states_its_physics():
     # The defaults moved to v2: a result that left a physics setting to the defaults
-    # would replay under other physics.
+    # would replay under other physics, and a table must name the physics it was made with.
     v1 = resolve_extends(CONFIG_DIR / "physics_v1.yaml")["sim"]
-    stored = [load_run_config(path).sim for path in sorted(RESULTS.glob("*/config.yaml"))]
-    stored += [genome_settings(load_genome(path)).sim
-               for path in [WALKER, *sorted(RESULTS.glob("*/seed*/champion.json"))]]
-    for sim in stored:
-        assert (sim.physics_hz, sim.muscle_model, sim.foot_sensing) == (240, "pid_v1", "contact")
-        assert dataclasses.asdict(sim.engine) == v1["engine"]
+    assert physics_name(load_run_config("physics_v1").sim) == "v1"
+    assert physics_name(SimConfig()) == "v2"
+    assert physics_name(dataclasses.replace(SimConfig(), physics_hz=480)) == "custom"
+    for path in sorted(RESULTS.glob("*/config.yaml")):
+        stated = yaml.safe_load(path.read_text())["sim"]
+        assert set(v1) <= set(stated), f"{path} leaves physics settings to the defaults"
+        name = physics_name(load_run_config(path).sim)
+        assert name in ("v1", "v2"), path
+        rows = json.loads((path.parent / "table.json").read_text())
+        assert {row.get("physics", "v1") for row in rows} == {name}, path
+        for champion in sorted(path.parent.glob("seed*/champion.json")):
+            assert physics_name(genome_settings(load_genome(champion)).sim) == name, champion
+    assert physics_name(genome_settings(load_genome(WALKER)).sim) == "v1"
 
 
 def test_engine_settings_reach_bullet():
