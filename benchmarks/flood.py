@@ -12,6 +12,8 @@ control steps/s of each, the flood's achieved rate, the flooded/unflooded ratio
 (issue #14's goal: >= 0.5 at 5 kHz) and whether the fitness values stayed the
 same.  The flooder is a process of its own, as a stranger would be, so it also
 takes CPU from the pair on this 2-core machine: that is part of the attack.
+Last, what the flood costs the pair's process while no episode runs (its CPU over 5 s
+of flood): the price of each junk sample, taken in and dropped.
 """
 
 from __future__ import annotations
@@ -31,6 +33,38 @@ from evolution_manager.run_config import override  # noqa: E402
 from evolution_manager.validate import with_physics  # noqa: E402
 
 
+def junk_messages() -> list:
+    """Return what the stranger sends, in turn: untagged, NaN with a forged tag, unsigned."""
+    from msg_config import ros as ros_contract
+    return [ros_contract.tagged_array([0.3] * 11),
+            ros_contract.tagged_array([float("nan")] * 11, "lockstep:x-1:3"),
+            ros_contract.lockstep_array([0.1] * 11, "x-9", 0)]
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds a process has used so far (/proc/<pid>/stat)."""
+    with open(f"/proc/{pid}/stat") as stat:
+        fields = stat.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def start_flooder(namespace: str, rate: float, seconds: float | None = None):
+    """Start the stranger's process; return it once it has begun to publish."""
+    extra = [] if seconds is None else ["--seconds", str(seconds)]
+    flooder = subprocess.Popen([sys.executable, __file__, "--flooder", namespace,
+                                "--rate", str(rate), *extra], stdout=subprocess.PIPE, text=True)
+    assert flooder.stdout.readline().strip() == "publishing"
+    return flooder
+
+
+def idle_cost(pair_pid: int, namespace: str, rate: float, seconds: float = 5.0) -> float:
+    """Share of a core the idle pair spends taking in and dropping the flood."""
+    flooder = start_flooder(namespace, rate, seconds)
+    begin, cpu = time.perf_counter(), cpu_seconds(pair_pid)
+    flooder.communicate()
+    return (cpu_seconds(pair_pid) - cpu) / (time.perf_counter() - begin)
+
+
 def flood(namespace: str, rate: float, seconds: float) -> None:
     """Publish junk to the pair's targets at ``rate`` Hz until killed (the flooder process)."""
     import rclpy
@@ -39,12 +73,11 @@ def flood(namespace: str, rate: float, seconds: float) -> None:
     node = rclpy.create_node("stranger")
     msg_type, name, qos = ros_contract.topic("target_angles")
     publisher = node.create_publisher(msg_type, f"{namespace}/{name}", qos)
-    junk = [ros_contract.tagged_array([0.3] * 11),
-            ros_contract.tagged_array([float("nan")] * 11, "lockstep:x-1:3"),
-            ros_contract.lockstep_array([0.1] * 11, "x-9", 0)]
+    junk = junk_messages()
     stopped = []
     signal.signal(signal.SIGTERM, lambda *_: stopped.append(True))
     period, sent = 1.0 / rate, 0
+    print("publishing", flush=True)
     start = time.perf_counter()
     while not stopped and time.perf_counter() - start < seconds:
         publisher.publish(junk[sent % len(junk)])
@@ -89,14 +122,14 @@ def main() -> int:
     try:
         evaluator.evaluate(genomes[:1])   # warm-up: discovery, configuration
         quiet, reference = timed(evaluator.evaluate, genomes)
-        flooder = subprocess.Popen([sys.executable, __file__, "--flooder", pair.namespace,
-                                    "--rate", str(args.rate)], stdout=subprocess.PIPE, text=True)
+        flooder = start_flooder(pair.namespace, args.rate)
         try:
             flooded, results = timed(evaluator.evaluate, genomes)
         finally:
             flooder.terminate()
             achieved = float(flooder.communicate()[0].strip() or "nan")
         after, _ = timed(evaluator.evaluate, genomes)
+        idle = idle_cost(pair.processes[0].pid, pair.namespace, args.rate)
         rejected = {k: v for k, v in evaluator.counts.items() if "reject" in k or "drop" in k}
     finally:
         stop_all([pair])
@@ -115,6 +148,8 @@ def main() -> int:
     print(f"  flooded / unflooded: {ratio:.2f}   (goal >= 0.50)")
     print(f"  counted, not acted on: {rejected}")
     print(f"  fitness identical with and without the flood: {same}")
+    print(f"  the idle pair's CPU to take in and drop the flood: {idle:.0%} of a core "
+          f"({idle / args.rate * 1e6:.0f} us a sample)")
     return 0 if same else 1
 
 

@@ -196,7 +196,8 @@ class SimNode(Node):
         self.pub_episode = pub("episode")
         self.pub_clock = pub("clock")
         self.pub_markers = pub("markers")
-        self.sub_targets = ros_contract.subscription(self, "target_angles", self._on_targets)
+        self.sub_targets = ros_contract.subscription(self, "target_angles",
+                                                     self._on_serialized_targets, serialized=True)
         srv_type, srv_name = ros_contract.service("reset")
         self.create_service(srv_type, srv_name, self._on_reset)
 
@@ -260,18 +261,43 @@ class SimNode(Node):
         response.success = True
         return response
 
+    def _on_serialized_targets(self, data: bytes) -> None:
+        # A stranger's flood is mostly samples with another tag: dropping them before
+        # decoding costs a bytes slice instead of building a Python message each.
+        if self._stale_before_decoding(data):
+            self._count_reject("dropped_messages")
+            return
+        msg = ros_contract.decode(self.sub_targets.msg_type, data)
+        if msg is None:
+            self._count_reject("malformed_messages")
+            return
+        self._on_targets(msg)
+
+    def _stale_before_decoding(self, data: bytes) -> bool:
+        """Whether a sample is one ``_reject_reason`` would drop as stale, told from its bytes."""
+        if self.mode != "lockstep":
+            return False
+        if not self.active or self.pending_obs is None:
+            return True
+        label = ros_contract.serialized_array_label(data)
+        return label is not None and (
+            ros_contract.parse_tag(label) != (self.episode_id, self.pending_obs.step))
+
     def _on_targets(self, msg) -> None:
-        # Rejects are counted, never logged one by one: a flood must cost no log calls.
         reason = self._reject_reason(msg)
         if reason:
-            self.rejects[reason] += 1
-            self.guard.reject(reason)
+            self._count_reject(reason)
             return
         targets = np.asarray(msg.data, dtype=np.float64)
         if self.mode == "lockstep":
             self._advance(targets)
         else:
             self.last_targets = targets
+
+    def _count_reject(self, reason: str) -> None:
+        # Counted, never logged one by one: a flood must cost no log calls.
+        self.rejects[reason] += 1
+        self.guard.reject(reason)
 
     def _reject_reason(self, msg) -> str:
         """Why a target message is not taken ('' if it is); cheap checks first."""

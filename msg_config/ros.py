@@ -172,19 +172,61 @@ def publisher(node, key: str):
     return node.create_publisher(msg_type, name, profile, event_callbacks=_quiet_events()[0])
 
 
-def subscription(node, key: str, callback):
+def subscription(node, key: str, callback, serialized: bool = False):
     """Create a subscription to one of TOPICS, with its documented type and QoS.
 
     A lockstep reader keeps every sample until taken (history is not matched
     between the ends, so every publisher still matches): with KEEP_LAST, a
     flood from another publisher would push the peer's one message out of the
-    queue again and again, and the episode would stall.
+    queue again and again, and the episode would stall.  ``serialized``: the
+    callback gets the message's CDR bytes (rclpy's raw subscription), for a
+    reader that can drop most samples before decoding them
+    (:func:`serialized_array_label`, :func:`decode`).
     """
     msg_type, name, profile = topic(key)
     if TOPICS[key].qos == "lockstep":
         profile = keep_all(profile)
     return node.create_subscription(msg_type, name, callback, profile,
-                                    event_callbacks=_quiet_events()[1])
+                                    event_callbacks=_quiet_events()[1], raw=serialized)
+
+
+def decode(msg_type: type, data: bytes):
+    """Deserialize a ``msg_type`` message from its CDR bytes; None if they are not one."""
+    from rclpy.serialization import deserialize_message
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception:        # noqa: BLE001 - whatever a stranger's bytes make the rmw raise
+        return None
+
+
+CDR_LE = b"\x00\x01\x00\x00"     # encapsulation: plain CDR, little endian, no options
+
+
+def serialized_array_label(data: bytes) -> str | None:
+    """Read the first dimension label of a serialized Float64MultiArray without decoding it.
+
+    Reads the plain little-endian CDR layout (what Fast DDS writes on x86-64:
+    the header, the dimension count, then the first label as a length with its
+    NUL and the bytes), so a reader can drop a sample whose tag is not the one it
+    waits for at the cost of a bytes slice.  ``""`` for an array without
+    dimensions; None when the bytes are in any other encoding or not a whole
+    label, and then the caller decodes them (:func:`decode`) as usual.
+    """
+    if data[:4] != CDR_LE or len(data) < 8:
+        return None
+    if int.from_bytes(data[4:8], "little") == 0:
+        return ""
+    size = int.from_bytes(data[8:12], "little")
+    end = 12 + size - 1
+    if size < 1 or len(data) <= end or data[end] != 0:
+        return None
+    label = data[12:end]
+    if b"\x00" in label:         # the decoder would stop at it: let it decide
+        return None
+    try:
+        return label.decode("utf-8")
+    except UnicodeDecodeError:
+        return None
 
 
 def service(key: str) -> tuple[type, str]:

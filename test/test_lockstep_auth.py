@@ -77,6 +77,30 @@ def test_a_signed_array_keeps_its_values_and_its_tag():
                                          secret, auth.TARGETS)
 
 
+def test_the_label_read_from_the_bytes_is_the_decoded_one_or_none():
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray
+    secret = auth.new_secret()
+    messages = [ros_contract.signed_array([0.5] * 11, "lockstep:ab-1:7", secret, auth.TARGETS),
+                ros_contract.tagged_array([0.3] * 11), ros_contract.tagged_array([], "x"),
+                ros_contract.tagged_array([1.0], "lockstep:\u00e9t\u00e9-2:0"),
+                Float64MultiArray()]
+    for msg in messages:
+        data = serialize_message(msg)
+        decoded = ros_contract.decode(Float64MultiArray, data)
+        assert decoded == msg
+        label = msg.layout.dim[0].label if msg.layout.dim else ""
+        assert ros_contract.serialized_array_label(data) == label
+        # Cut anywhere inside the label, or in another encoding: not read, left to the decoder.
+        assert ros_contract.serialized_array_label(data[:12 + len(label.encode())]) in (None, "")
+        assert ros_contract.serialized_array_label(b"\x00\x00" + data[2:]) is None
+    # A label with a NUL in it is the decoder's to read (it stops there).
+    forged = serialize_message(ros_contract.tagged_array([1.0], "lockstep:ab-1:7"))
+    forged = forged[:12] + b"lockstep:ab-1:\x007" + forged[12 + 15:]
+    assert ros_contract.serialized_array_label(forged) is None
+    assert ros_contract.decode(Float64MultiArray, b"\x00\x01\x00\x00\xff") is None
+
+
 def test_secret_files_must_be_the_owners_alone(tmp_path):
     path = auth.write_secret_file(tmp_path / "pair.secret")
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
