@@ -336,6 +336,9 @@ class GruauEvaluator:
     evaluation order.  The tests are not NEAT evaluations: they do not change any
     fitness, and ``Population.solution.evaluations`` counts genomes scored only.
 
+    ``test_species=True`` tests instead the best genome of each species (those that
+    balanced the trial): candidates as different as the population holds.
+
     ``record_top=K`` (>= test_top) also tests the K best for the record only:
     ``first_solved[k]`` = (generation, evaluations) at which the ``test_top=k`` rule
     would have stopped, for every k <= K (evolution does not depend on the tests, so
@@ -345,9 +348,12 @@ class GruauEvaluator:
     """
 
     def __init__(self, trial_steps: int = 1000, solve_steps: int = 100_000,
-                 min_starts: int = 200, test_top: int = 1, record_top: int | None = None):
+                 min_starts: int = 200, test_top: int = 1, record_top: int | None = None,
+                 test_species: bool = False):
         self.trial_steps, self.solve_steps, self.min_starts = trial_steps, solve_steps, min_starts
         self.test_top = test_top
+        self.test_species = test_species
+        self.species_of = None        # genome key -> species key, from attach()
         self.record_top = max(test_top, record_top or test_top)
         self.winners: list = []
         self.generation, self.scored = -1, 0
@@ -364,6 +370,9 @@ class GruauEvaluator:
         self.generation += 1
         before, self.scored = self.scored, self.scored + len(genomes)
         order = sorted(range(len(genomes)), key=lambda i: -fitness[i])   # stable
+        if self.test_species:
+            self._test_species_champions(genomes, order, episodes.steps, before)
+            return [EvalResult(f, {"steps": int(s)}) for f, s in zip(fitness, episodes.steps)]
         unsolved = [k for k in range(1, self.record_top + 1) if k not in self.first_solved]
         depth = max(unsolved, default=self.test_top)
         passed = [(rank, i) for rank, i in enumerate(order[:depth], start=1)
@@ -374,6 +383,24 @@ class GruauEvaluator:
                 self.first_solved[k] = (self.generation, before + min(indices) + 1)
         self.winners = [genomes[i] for rank, i in passed if rank <= self.test_top]
         return [EvalResult(f, {"steps": int(s)}) for f, s in zip(fitness, episodes.steps)]
+
+    def attach(self, population) -> None:
+        """Read species membership from ``population`` (``test_species``)."""
+        self.species_of = population.species_set.species_of
+
+    def _test_species_champions(self, genomes, order, steps, before) -> None:
+        """Test each species' best genome that balanced the trial (``test_species``)."""
+        membership, seen, champions = self.species_of(), set(), []
+        for i in order:
+            species = membership.get(genomes[i].key)
+            if species not in seen:
+                seen.add(species)
+                if steps[i] >= self.trial_steps:
+                    champions.append(i)
+        passed = [i for i in champions if self._passes(genomes[i])]
+        if passed and "species" not in self.first_solved:
+            self.first_solved["species"] = (self.generation, before + min(passed) + 1)
+        self.winners = [genomes[i] for i in passed]
 
     def _passes(self, genome) -> bool:
         """Test one genome: >= min_starts grid starts for the trial, then the long run."""
@@ -419,6 +446,8 @@ def run_neat(config, num_inputs: int, evaluator, seed: int, generations: int,
     from neat_brain.population import Population
     from neat_brain.reporters import FunctionReporter
     population = Population(config, num_inputs, 1, seed)
+    if hasattr(evaluator, "attach"):
+        evaluator.attach(population)
     species: list[int] = []
     counter = FunctionReporter(lambda pop, stats: species.append(stats["num_species"]))
     start = time.perf_counter()

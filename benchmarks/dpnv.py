@@ -67,12 +67,15 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=1, help="processes, one run each")
     parser.add_argument("--test-top", type=int, default=1,
                         help="test the k best genomes of each generation (paper: 1)")
+    parser.add_argument("--test-species", action="store_true",
+                        help="test the best genome of each species instead of the top k")
     parser.add_argument("--record-top", type=int, default=None,
                         help="also record when each test-top rule up to K would have stopped")
     args = parser.parse_args(argv)
     config = make_config(args.population, parse_overrides(args.set))
     results = []
-    evaluator = partial(GruauEvaluator, test_top=args.test_top, record_top=args.record_top)
+    evaluator = partial(GruauEvaluator, test_top=args.test_top, record_top=args.record_top,
+                        test_species=args.test_species)
     for result in run_seeds(config, NUM_INPUTS, evaluator,
                             range(args.seed, args.seed + args.runs), args.generations,
                             workers=args.workers):
@@ -81,7 +84,8 @@ def main(argv=None) -> int:
         if args.species:
             print(f"  seed {result.seed} species:", result.species, flush=True)
     results.sort(key=lambda r: r.seed)
-    print(table([(f"this engine, test top {args.test_top}", summarize(results)),
+    tested = "species champions" if args.test_species else f"top {args.test_top}"
+    print(table([(f"this engine, test {tested}", summarize(results)),
                  ("NEAT paper (2002)", PAPER)]))
     rules = rule_results(results)
     if rules:
