@@ -518,7 +518,8 @@ def summarize(results: list[RunResult]) -> dict:
             "gens": float(np.mean([r.generations for r in solved])) if solved else None,
             "whole": (float(np.mean([r.generations * r.population for r in solved]))
                       if solved and all(r.population for r in solved) else None),
-            "hidden": float(np.mean([r.hidden for r in solved])) if solved else None,
+            "hidden": (float(np.mean([r.hidden for r in solved]))
+                       if solved and all(r.hidden is not None for r in solved) else None),
             "seconds": float(np.mean([r.seconds for r in results])) if results else None}
 
 

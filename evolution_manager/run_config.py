@@ -30,7 +30,7 @@ from typing import Optional
 
 import yaml
 
-from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
+from biped_sim.config import EXTRA_INPUTS, EpisodeConfig, InputsConfig, SimConfig
 from biped_sim.model import load_model
 from neat_brain.checkpoint import MAX_POPULATION
 from neat_brain.config import NeatConfig
@@ -38,7 +38,8 @@ from msg_config.config import (ConfigError, flatten, from_mapping, load_yaml_fil
                                to_mapping, unflatten)
 from msg_config.files import write_text_atomic
 from msg_config.interface import EXECUTORS
-from neat_brain.controller import OutputMap
+from neat_brain.controller import DEFAULT_MIN_SWING_STEPS, OutputMap
+from neat_brain.genome import FRAMES, MAX_MIN_SWING_STEPS
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 DEFAULT_PRESET = "quick"
@@ -79,6 +80,15 @@ class BrainConfig:
         DEFAULT_MARGIN, minimum=0.0, maximum=5.0,
         doc="with output_map=widened: extra range on each side, as a fraction of the "
             "joint's range of motion")
+    frame: str = setting(
+        "sides", choices=FRAMES,
+        doc="sides (the paper): the network's inputs and outputs are the left and right "
+            "legs'; stance_swing: they are the stance and the swing leg's, the roles "
+            "swapping when the swing foot lands (neat_brain.controller)")
+    min_swing_steps: int = setting(
+        DEFAULT_MIN_SWING_STEPS, minimum=1, maximum=MAX_MIN_SWING_STEPS,
+        doc="frame stance_swing: control steps the swing foot must be off the ground "
+            "before its landing swaps the roles (shorter dips are heel-strike flicker)")
 
 
 @dataclass(frozen=True)
@@ -226,6 +236,11 @@ class RunConfig:
         if self.neat.population_size > MAX_POPULATION:
             raise ConfigError(source, _key(prefix, "neat.population_size"),
                               f"a value <= {MAX_POPULATION}", self.neat.population_size)
+        sided = [name for name in self.inputs.extra if EXTRA_INPUTS[name] > 1]
+        if self.brain.frame == "stance_swing" and sided:
+            # The frame swaps the two flags only; per-joint inputs would need their own swap.
+            raise ConfigError(source, _key(prefix, "inputs.extra"),
+                              "no per-joint inputs with brain.frame stance_swing", sided)
 
     def to_dict(self) -> dict:
         return to_mapping(self)
@@ -262,11 +277,12 @@ def output_map_for(config: RunConfig) -> OutputMap:
     """
     lower, upper = _joint_limits(config.sim.model_file, config.sim.stature,
                                  config.sim.body_mass)
+    frame = (config.brain.frame, config.brain.min_swing_steps)
     if config.brain.output_map == "limits":
-        return OutputMap(lower, upper)
+        return OutputMap(lower, upper, *frame)
     margin = config.brain.output_margin
     width = upper - lower
-    return OutputMap(lower - margin * width, upper + margin * width)
+    return OutputMap(lower - margin * width, upper + margin * width, *frame)
 
 
 @functools.lru_cache(maxsize=8)

@@ -6,14 +6,37 @@ the task's business, not the brain's: the evolution manager computes it once
 per run (``evolution_manager.run_config.output_map_for``) and attaches it to
 every genome that leaves the manager as ``genome.output_map``.  Here the map is
 only read: :meth:`BrainController.from_genome` refuses a genome without one.
+
+The map also names the network's *frame* (``brain.frame``).  ``sides`` (the paper):
+input 0 is the left foot's flag, input 1 the right's, and the outputs are the
+targets in JOINT_NAMES order.  ``stance_swing``: the network sees and drives the
+legs by role instead: input 0 is the stance foot's flag and input 1 the swing
+foot's, and the outputs are in JOINT_NAMES order with ``left_`` read as the stance
+side and ``right_`` as the swing side.  The roles swap when the swing foot lands:
+its flag turns +1 after at least ``min_swing_steps`` steps at -1 (shorter dips are
+heel-strike flicker).  The left leg is the stance leg at the start.  The frame is a
+one-bit memory of the flags' history that a network could evolve for itself; it
+adds no sensor.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from neat_brain.genome import Genome
+from msg_config.interface import JOINT_NAMES
+from neat_brain.genome import FRAMES, Genome
 from neat_brain.network import RecurrentNetwork
+
+DEFAULT_MIN_SWING_STEPS = 6        # 100 ms at 60 Hz control
+
+
+def mirrored_joints(names=JOINT_NAMES) -> list[int]:
+    """Return the index of each joint's counterpart on the other side (the neck's own)."""
+    index = {name: i for i, name in enumerate(names)}
+    swap = {"left_": "right_", "right_": "left_"}
+    return [index[next((swap[side] + name[len(side):] for side in swap if name.startswith(side)),
+                       name)] for name in names]
+
 
 NO_OUTPUT_MAP = (
     "{source}: the genome has no output_map, so nothing says which joint angle each output "
@@ -29,9 +52,16 @@ class MissingOutputMap(ValueError):
 class OutputMap:
     """``target = lower + y * (upper - lower)`` per joint, y in (0, 1)."""
 
-    def __init__(self, lower, upper):
+    def __init__(self, lower, upper, frame: str = "sides",
+                 min_swing_steps: int = DEFAULT_MIN_SWING_STEPS):
         self.lower = np.array(lower, dtype=np.float64).reshape(-1)
         self.upper = np.array(upper, dtype=np.float64).reshape(-1)
+        if frame not in FRAMES:
+            raise ValueError(f"output map: frame must be one of {', '.join(FRAMES)}, "
+                             f"got {frame!r}")
+        if frame != "sides" and self.lower.size != len(JOINT_NAMES):
+            raise ValueError(f"output map: frame {frame} needs {len(JOINT_NAMES)} joints")
+        self.frame, self.min_swing_steps = frame, int(min_swing_steps)
         if self.lower.shape != self.upper.shape:
             raise ValueError(f"output map: lower has {self.lower.size} values, "
                              f"upper {self.upper.size}")
@@ -53,17 +83,66 @@ class OutputMap:
         return self.lower + outputs * (self.upper - self.lower)
 
     def to_dict(self) -> dict:
-        """Give the map as genome JSON stores it."""
-        return {"lower": [float(v) for v in self.lower], "upper": [float(v) for v in self.upper]}
+        """Give the map as genome JSON stores it (the frame only when it is not ``sides``)."""
+        data = {"lower": [float(v) for v in self.lower], "upper": [float(v) for v in self.upper]}
+        if self.frame != "sides":
+            data["frame"] = {"kind": self.frame, "min_swing_steps": self.min_swing_steps}
+        return data
 
     @classmethod
     def from_dict(cls, data: dict) -> "OutputMap":
         """Build the map from its genome JSON form."""
-        return cls(data["lower"], data["upper"])
+        frame = data.get("frame") or {"kind": "sides"}
+        return cls(data["lower"], data["upper"], frame["kind"],
+                   frame.get("min_swing_steps", DEFAULT_MIN_SWING_STEPS))
+
+    def make_frame(self) -> "StanceSwingFrame | None":
+        """Return the network's frame state (None for ``sides``: nothing to translate)."""
+        return StanceSwingFrame(self.min_swing_steps) if self.frame == "stance_swing" else None
 
     def __len__(self) -> int:
         """Return the number of joints mapped."""
         return self.lower.size
+
+
+class StanceSwingFrame:
+    """Which leg is the stance leg, and the translation between body and network order.
+
+    Feed it every step's inputs (the two foot flags first, left then right) before
+    the network step; its outputs go back to JOINT_NAMES order after it.
+    """
+
+    MIRROR = mirrored_joints()
+
+    def __init__(self, min_swing_steps: int = DEFAULT_MIN_SWING_STEPS):
+        self.min_swing_steps = min_swing_steps
+        self.reset()
+
+    def reset(self) -> None:
+        """Left leg in stance, the swing foot not yet lifted (a new episode)."""
+        self.stance_is_right = False
+        self.swing_off_steps = 0
+        self.swaps = 0                  # landings that swapped the roles, this episode
+
+    def inputs(self, inputs) -> list[float]:
+        """Update the roles from this step's flags; the inputs in stance/swing order."""
+        values = [float(v) for v in inputs]
+        swing_flag = values[0] if self.stance_is_right else values[1]
+        if swing_flag < 0.0:
+            self.swing_off_steps += 1
+        else:
+            if self.swing_off_steps >= self.min_swing_steps:   # the swing foot landed
+                self.stance_is_right = not self.stance_is_right
+                self.swaps += 1
+            self.swing_off_steps = 0
+        if self.stance_is_right:
+            values[0], values[1] = values[1], values[0]
+        return values
+
+    def outputs(self, outputs) -> np.ndarray:
+        """Reorder a network step's result (stance side as left) into JOINT_NAMES order."""
+        outputs = np.asarray(outputs, dtype=np.float64)
+        return outputs[self.MIRROR] if self.stance_is_right else outputs
 
 
 class BrainController:
@@ -80,6 +159,7 @@ class BrainController:
         self.genome = genome
         self.output_map = output_map
         self.network = RecurrentNetwork.from_genome(genome)
+        self.frame = output_map.make_frame()
 
     @classmethod
     def from_genome(cls, genome: Genome, source: str = "genome") -> "BrainController":
@@ -87,10 +167,15 @@ class BrainController:
         return cls(genome, OutputMap.of_genome(genome, source))
 
     def reset(self) -> None:
-        """Clear the network's state (a new episode)."""
+        """Clear the network's state and the frame's roles (a new episode)."""
         self.network.reset()
+        if self.frame is not None:
+            self.frame.reset()
 
     def __call__(self, observation) -> np.ndarray:
         """Target angles for one observation (one network step)."""
         inputs = getattr(observation, "inputs", observation)
-        return self.output_map(self.network.step(inputs))
+        if self.frame is None:
+            return self.output_map(self.network.step(inputs))
+        outputs = self.network.step(self.frame.inputs(inputs))
+        return self.output_map(self.frame.outputs(outputs))

@@ -463,11 +463,29 @@ def _read_connections(check: _Checker, data: Any, genome: Genome) -> dict[int, C
 
 def _read_output_map(check: _Checker, data: Any, num_outputs: int) -> dict:
     check.mapping(data, "'output_map'")
-    check.known_keys(data, ("lower", "upper"), "'output_map'")
+    check.known_keys(data, ("lower", "upper", "frame"), "'output_map'")
     result = {}
     for key in ("lower", "upper"):
         values = data.get(key)
         if not isinstance(values, list) or len(values) != num_outputs:
             check.fail(f"output_map '{key}' must be a list of {num_outputs} numbers")
         result[key] = [check.number({key: v}, key, where="output_map ") for v in values]
+    if data.get("frame") is not None:
+        result["frame"] = _read_frame(check, data["frame"])
     return result
+
+
+# The network's frames (neat_brain.controller says what each means).
+FRAMES = ("sides", "stance_swing")
+MAX_MIN_SWING_STEPS = 600
+
+
+def _read_frame(check: _Checker, data: Any) -> dict:
+    check.mapping(data, "'output_map.frame'")
+    check.known_keys(data, ("kind", "min_swing_steps"), "'output_map.frame'")
+    if data.get("kind") not in FRAMES:
+        check.fail(f"output_map.frame 'kind' must be one of {', '.join(FRAMES)}, "
+                   f"got {_short(data.get('kind'))}")
+    steps = check.integer(data, "min_swing_steps", minimum=1, where="output_map.frame ",
+                          maximum=MAX_MIN_SWING_STEPS)
+    return {"kind": data["kind"], "min_swing_steps": steps}

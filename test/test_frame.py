@@ -1,0 +1,130 @@
+"""The stance/swing frame (``brain.frame: stance_swing``): roles, translation, files.
+
+The network sees (stance flag, swing flag) and drives the stance side as "left";
+the roles swap when the swing foot lands after at least ``min_swing_steps`` steps
+off the ground.  Checked against hand-worked flag sequences, the controller
+against the network stepped by hand, the genome file format, the config rule,
+and episodes in process (the brain node runs the same BrainController).
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from evolution_manager.biped_task import (controller_for, genome_payload,  # noqa: E402
+                                          make_runner, replay_episode)
+from evolution_manager.run_config import load_run_config, output_map_for, override  # noqa: E402
+from msg_config.config import ConfigError  # noqa: E402
+from msg_config.interface import JOINT_NAMES  # noqa: E402
+from neat_brain.controller import (BrainController, OutputMap, StanceSwingFrame,  # noqa: E402
+                                   mirrored_joints)
+from neat_brain.genome import (GenomeFormatError, fully_connected, genome_from_dict,  # noqa: E402
+                               genome_to_dict)
+from neat_brain.network import RecurrentNetwork  # noqa: E402
+
+UP, DOWN = -1.0, 1.0     # a foot's flag: -1 off the ground, +1 on it
+
+
+def stance_swing(**changes):
+    return override(load_run_config("walker_flags"),
+                    **{"brain.frame": "stance_swing", **changes})
+
+
+def test_the_mirror_swaps_left_and_right_and_keeps_the_neck():
+    mirror = mirrored_joints()
+    assert [mirror[mirror[i]] for i in range(len(mirror))] == list(range(len(mirror)))
+    swapped = {"left": "right", "right": "left"}
+    for i, name in enumerate(JOINT_NAMES):
+        side, _, joint = name.partition("_")
+        assert JOINT_NAMES[mirror[i]] == (f"{swapped[side]}_{joint}" if joint else name)
+    assert mirror[JOINT_NAMES.index("neck")] == JOINT_NAMES.index("neck")
+
+
+def test_roles_swap_only_when_the_swing_foot_lands_after_a_real_swing():
+    frame = StanceSwingFrame(min_swing_steps=3)
+    seen = []
+    # (left, right): right (the first swing leg) dips for 2 steps: flicker, no swap;
+    # then 3 steps up and down again: the right foot landed, it is the stance foot now.
+    for flags in [(DOWN, DOWN), (DOWN, UP), (DOWN, UP), (DOWN, DOWN),
+                  (DOWN, UP), (DOWN, UP), (DOWN, UP), (DOWN, DOWN),
+                  (UP, DOWN), (UP, DOWN), (UP, DOWN), (DOWN, DOWN)]:
+        inputs = frame.inputs([*flags, 0.25])
+        seen.append((frame.stance_is_right, inputs))
+    roles = [right for right, _ in seen]
+    assert roles == [False] * 7 + [True] * 4 + [False]
+    # Inputs in (stance, swing) order, extras untouched.
+    assert seen[5][1] == [DOWN, UP, 0.25]
+    assert seen[8][1] == [DOWN, UP, 0.25]          # right in stance: its flag comes first
+    frame.reset()
+    assert not frame.stance_is_right and frame.swing_off_steps == 0
+
+
+def test_the_controller_drives_the_stance_side_as_left():
+    genome = fully_connected(1, 2, 11, lambda source, target: 0.1 * (source + 1) - 0.03 * target)
+    config = stance_swing(**{"brain.min_swing_steps": 1})
+    controller = controller_for(genome, config)
+    network = RecurrentNetwork.from_genome(genome)
+    output_map = output_map_for(config)
+    mirror = mirrored_joints()
+    flags = [(DOWN, DOWN), (DOWN, UP), (DOWN, DOWN), (UP, DOWN), (DOWN, DOWN)]
+    stance_right = [False, False, True, True, False]
+    for (left, right), is_right in zip(flags, stance_right):
+        ordered = [right, left] if is_right else [left, right]
+        outputs = np.asarray(network.step(ordered))
+        expected = output_map(outputs[mirror] if is_right else outputs)
+        assert controller([left, right]).tolist() == expected.tolist()
+        assert controller.frame.stance_is_right == is_right
+    controller.reset()
+    assert not controller.frame.stance_is_right
+
+
+def test_the_frame_travels_in_the_genome_file_and_hostile_frames_are_refused():
+    genome = fully_connected(1, 2, 11, lambda *_: 0.2)
+    data = genome_payload(genome, stance_swing())
+    assert data["output_map"]["frame"] == {"kind": "stance_swing", "min_swing_steps": 6}
+    loaded = genome_from_dict(json.loads(json.dumps(data)), source="file")
+    assert BrainController.from_genome(loaded).frame is not None
+    # The paper's frame writes nothing new: every earlier champion file is unchanged.
+    assert "frame" not in genome_payload(genome, load_run_config("walker_flags"))["output_map"]
+    for frame, problem in [({"kind": "backwards", "min_swing_steps": 6}, "'kind'"),
+                           ({"kind": "stance_swing", "min_swing_steps": 0}, ">= 1"),
+                           ({"kind": "stance_swing", "min_swing_steps": True}, "integer"),
+                           ({"kind": "stance_swing", "min_swing_steps": 6, "x": 1}, "unknown"),
+                           ("stance_swing", "JSON object")]:
+        bad = json.loads(json.dumps(data))
+        bad["output_map"]["frame"] = frame
+        with pytest.raises(GenomeFormatError, match=problem):
+            genome_from_dict(bad, source="hostile.json")
+    with pytest.raises(ValueError, match="needs 11 joints"):
+        OutputMap([0.0, 0.0], [1.0, 1.0], "stance_swing")
+    assert genome_to_dict(loaded)["output_map"] == data["output_map"]
+
+
+def test_per_joint_inputs_are_refused_with_the_frame():
+    with pytest.raises(ConfigError, match="inputs.extra"):
+        stance_swing(**{"inputs.extra": ["joint_angles"]})
+    assert stance_swing(**{"inputs.extra": ["torso_pitch"]}).brain.frame == "stance_swing"
+
+
+def test_an_episode_in_the_frame_swaps_roles_deterministically():
+    rng = random.Random(26)           # a genome whose feet leave the ground within 1 s
+    genome = fully_connected(1, 2, 11, lambda *_: rng.gauss(0, 1.5))
+    config = stance_swing(**{"episode.max_steps": 120, "brain.min_swing_steps": 2})
+    with make_runner(config) as runner:
+        controller = controller_for(genome, config)
+        first = runner.run(controller).to_dict()
+        assert controller.frame.swaps == 4
+        assert runner.run(controller).to_dict() == first and controller.frame.swaps == 4
+        sides = runner.run(controller_for(genome, override(config, **{"brain.frame": "sides"})))
+    assert sides.to_dict() != first
+    assert replay_episode(genome, config) == first
