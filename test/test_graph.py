@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import random
 import signal
 import threading
 import time
@@ -26,6 +27,7 @@ from evolution_manager.run_config import RunConfig, override  # noqa: E402
 from evolution_manager.workers import WorkerPair, stop_all  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
 from msg_config.interface import JOINT_NAMES, TOPICS  # noqa: E402
+from neat_brain.genome import fully_connected  # noqa: E402
 from graph_helpers import isolate, node_children_of, standing_genomes  # noqa: E402
 
 # Rules 2 and 3 would end these hand-made genomes' episodes in their first steps;
@@ -340,3 +342,22 @@ def test_a_hung_worker_is_timed_out_restarted_and_its_genome_rescored(graph, ref
     finally:
         evaluator.config = original
         graph["node"].destroy_subscription(watch)
+
+
+def test_the_stance_swing_frame_travels_to_the_brain_and_gives_the_same_bits(graph):
+    """The frame lives in the genome's output map: the brain node applies it as in process."""
+    config = override(CONFIG, **{"brain.frame": "stance_swing", "brain.min_swing_steps": 2})
+    genomes = []
+    for seed in (4, 29):       # genomes whose feet lift and land: 3 role swaps each
+        rng = random.Random(seed)
+        genomes.append(fully_connected(seed, 2, 11, lambda *_: rng.gauss(0, 1.5)))
+    expected = InProcessEvaluator(config, workers=1).evaluate(genomes)
+    sides = InProcessEvaluator(CONFIG, workers=1).evaluate(genomes)
+    assert not any(same(a, b) for a, b in zip(expected, sides)), "the frame must matter here"
+    evaluator = graph["evaluator"]
+    evaluator.config = config          # only the genomes' payload changes: no sim setting
+    try:
+        results = evaluator.evaluate(genomes)
+    finally:
+        evaluator.config = CONFIG
+    assert all(same(a, b) for a, b in zip(results, expected)), (results, expected)
