@@ -28,7 +28,8 @@ ROWS = [(table.parent.name, row) for table in sorted(RESULTS.glob("*/table.json"
 
 
 def test_every_experiment_has_a_table():
-    assert {"paper_exp1", "paper_exp2", "walker", "walker_long"} <= {name for name, _ in ROWS}
+    assert {"paper_exp1", "paper_exp2", "walker", "walker_long",
+            "paper_exp1_v2"} <= {name for name, _ in ROWS}
 
 
 @pytest.mark.parametrize("experiment, row", ROWS,
