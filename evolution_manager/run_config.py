@@ -60,7 +60,8 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "episode.start_velocity_noise": 0
                   "fitness.behaviour_seconds": 30, "neat.selection": "fitness",
                   "neat.novelty_neighbours": 15, "neat.novelty_weight": 0.5,
                   "neat.novelty_archive_threshold": 1.0, "neat.novelty_archive_raise_above": 4,
-                  "neat.novelty_archive_patience": 10}
+                  "neat.novelty_archive_patience": 10, "brain.frame": "sides",
+                  "brain.min_swing_steps": DEFAULT_MIN_SWING_STEPS}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")

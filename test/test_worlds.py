@@ -213,3 +213,12 @@ def test_runs_over_worlds_are_bit_identical_in_process_and_through_the_graph(tmp
                            "--genome", str(champion), "--timeout", "240"], env=env, cwd=ROOT,
                           capture_output=True, text=True, timeout=400)
     assert done.returncode == 0 and "(identical)" in done.stdout, done.stdout + done.stderr
+
+
+@pytest.mark.parametrize("probe", sorted(p.parent.parent for p in
+                                         ROOT.glob("results/probes/*/checkpoints/gen-*.json")),
+                         ids=lambda p: p.name)
+def test_every_committed_unfinished_run_resumes_under_its_config(probe):
+    """What a fresh machine needs to continue a committed run: its checkpoint matches."""
+    latest = sorted((probe / "checkpoints").glob("gen-*.json"))[-1]
+    load_checkpoint(latest, config_digest(load_run_config(probe / "config.yaml")))
