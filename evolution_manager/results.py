@@ -76,6 +76,11 @@ def judge(champion, config) -> tuple[dict, list[str]]:
     return validity_fields(report), format_report(report)
 
 
+def write_report(seed_dir: Path, report: list[str]) -> None:
+    """Write a champion's validity report beside it (``seed<N>/validate.txt``)."""
+    write_text_atomic(seed_dir / "validate.txt", "\n".join(report) + "\n")
+
+
 def replay(run_dir: Path, stages: list[Path] | None = None) -> tuple[dict, list[str]]:
     """One table row and the champion's validity report lines.
 
@@ -155,7 +160,7 @@ def curate(run_dirs: list[Path], out: Path, render_steps: int = 1200) -> list[di
         seed_dir.mkdir(exist_ok=True)
         for name in ("stats.jsonl", "stats.csv", "champion.json"):
             shutil.copy(run / name, seed_dir / name)
-        write_text_atomic(seed_dir / "validate.txt", "\n".join(report) + "\n")
+        write_report(seed_dir, report)
         for number, stage in enumerate(chain[:-1], start=1):
             (seed_dir / f"stage{number}").mkdir(exist_ok=True)
             for name in ("config.yaml", "stats.jsonl", "stats.csv"):
@@ -194,8 +199,7 @@ def refresh(folder: Path, render_steps: int = 1200) -> list[dict]:
         if "valid" in row:             # a judged row is judged again
             validity, report = judge(champion, config)
             row.update(validity)
-            write_text_atomic(folder / f"seed{row['seed']}" / "validate.txt",
-                              "\n".join(report) + "\n")
+            write_report(folder / f"seed{row['seed']}", report)
     best = max(rows, key=lambda r: r["distance_m"])
     render_walk(load_genome(folder / f"seed{best['seed']}" / "champion.json"), config, folder,
                 render_steps)
