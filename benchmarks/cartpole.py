@@ -337,7 +337,9 @@ class GruauEvaluator:
     fitness, and ``Population.solution.evaluations`` counts genomes scored only.
 
     ``test_species=True`` tests instead the best genome of each species (those that
-    balanced the trial): candidates as different as the population holds.
+    balanced the trial): candidates as different as the population holds.  With
+    ``record_top`` as well, the top-k rules are recorded beside it (a genome in both
+    sets is tested once), so one run tells when either rule, or both together, stop.
 
     ``record_top=K`` (>= test_top) also tests the K best for the record only:
     ``first_solved[k]`` = (generation, evaluations) at which the ``test_top=k`` rule
@@ -355,7 +357,9 @@ class GruauEvaluator:
         self.test_species = test_species
         self.species_of = None        # genome key -> species key, from attach()
         self.record_top = max(test_top, record_top or test_top)
+        self.record_requested = record_top is not None
         self.winners: list = []
+        self._verdicts: dict[int, bool] = {}
         self.generation, self.scored = -1, 0
         self.first_solved: dict[int, tuple[int, int]] = {}
         self.log = {"balanced_trial": 0, "generalised": 0, "failed_long": 0}
@@ -370,26 +374,48 @@ class GruauEvaluator:
         self.generation += 1
         before, self.scored = self.scored, self.scored + len(genomes)
         order = sorted(range(len(genomes)), key=lambda i: -fitness[i])   # stable
+        self._verdicts = {}           # genome index -> passed, so no genome is tested twice
         if self.test_species:
-            self._test_species_champions(genomes, order, episodes.steps, before)
-            return [EvalResult(f, {"steps": int(s)}) for f, s in zip(fitness, episodes.steps)]
+            self.winners = self._test_species_champions(genomes, order, episodes.steps, before)
+            if self.record_requested:
+                self._test_top_k(genomes, order, episodes.steps, before)
+                self._record_either()
+        else:
+            self.winners = self._test_top_k(genomes, order, episodes.steps, before)
+        return [EvalResult(f, {"steps": int(s)}) for f, s in zip(fitness, episodes.steps)]
+
+    def _test_top_k(self, genomes, order, steps, before) -> list:
+        """Test the best few, record every top-k rule; return the test_top rule's winners."""
         unsolved = [k for k in range(1, self.record_top + 1) if k not in self.first_solved]
         depth = max(unsolved, default=self.test_top)
         passed = [(rank, i) for rank, i in enumerate(order[:depth], start=1)
-                  if episodes.steps[i] >= self.trial_steps and self._passes(genomes[i])]
+                  if steps[i] >= self.trial_steps and self._passes_once(genomes, i)]
         for k in unsolved:
             indices = [i for rank, i in passed if rank <= k]
             if indices:
                 self.first_solved[k] = (self.generation, before + min(indices) + 1)
-        self.winners = [genomes[i] for rank, i in passed if rank <= self.test_top]
-        return [EvalResult(f, {"steps": int(s)}) for f, s in zip(fitness, episodes.steps)]
+        return [genomes[i] for rank, i in passed if rank <= self.test_top]
+
+    def _record_either(self) -> None:
+        """Record "species or top K": the sooner of the species and the top-K rules."""
+        either = f"species or top {self.record_top}"
+        stops = [self.first_solved[k] for k in ("species", self.record_top)
+                 if k in self.first_solved]
+        if stops and either not in self.first_solved:
+            self.first_solved[either] = min(stops)
+
+    def _passes_once(self, genomes, i) -> bool:
+        """``_passes`` of genome ``i``, tested at most once a generation."""
+        if i not in self._verdicts:
+            self._verdicts[i] = self._passes(genomes[i])
+        return self._verdicts[i]
 
     def attach(self, population) -> None:
         """Read species membership from ``population`` (``test_species``)."""
         self.species_of = population.species_set.species_of
 
-    def _test_species_champions(self, genomes, order, steps, before) -> None:
-        """Test each species' best genome that balanced the trial (``test_species``)."""
+    def _test_species_champions(self, genomes, order, steps, before) -> list:
+        """Test each species' best genome that balanced the trial; return those passing."""
         membership, seen, champions = self.species_of(), set(), []
         for i in order:
             species = membership.get(genomes[i].key)
@@ -397,10 +423,10 @@ class GruauEvaluator:
                 seen.add(species)
                 if steps[i] >= self.trial_steps:
                     champions.append(i)
-        passed = [i for i in champions if self._passes(genomes[i])]
+        passed = [i for i in champions if self._passes_once(genomes, i)]
         if passed and "species" not in self.first_solved:
             self.first_solved["species"] = (self.generation, before + min(passed) + 1)
-        self.winners = [genomes[i] for i in passed]
+        return [genomes[i] for i in passed]
 
     def _passes(self, genome) -> bool:
         """Test one genome: >= min_starts grid starts for the trial, then the long run."""
@@ -494,9 +520,11 @@ def rule_results(results: list[RunResult]) -> dict[int, list[RunResult]]:
     """Return, per test_top=k rule, the runs as that rule would have ended them.
 
     Only for runs that recorded the rules; a run whose rule k did not pass within
-    the run's generations counts as unsolved for that rule.
+    the run's generations counts as unsolved for that rule.  Ranks first, then the
+    named rules ("species", "species or top K").
     """
-    ranks = sorted({k for r in results for k in (r.rules or {})})
+    ranks = sorted({k for r in results for k in (r.rules or {})},
+                   key=lambda k: (isinstance(k, str), str(k).zfill(4)))
     out = {}
     for k in ranks:
         out[k] = [RunResult(r.seed, k in r.rules, r.rules[k][1], r.rules[k][0] + 1,

@@ -188,6 +188,33 @@ def test_test_top_rules_and_their_record():
     assert [evaluator.is_solution(g) for g in genomes] == [i in winners for i in range(20)]
 
 
+def test_species_champions_are_tested_and_top_k_recorded_beside_them():
+    genomes = random_genomes(20, 3, seed=2, structure=1)
+    membership = {g.key: i % 4 for i, g in enumerate(genomes)}      # four species
+    evaluator = cp.GruauEvaluator(trial_steps=6, solve_steps=6, min_starts=0,
+                                  test_species=True, record_top=5)
+    evaluator.species_of = lambda: membership
+    results = evaluator.evaluate(genomes)
+    order = sorted(range(20), key=lambda i: -results[i].fitness)
+    balanced = {i for i in range(20) if results[i].info["steps"] >= 6}
+    champions = {}
+    for i in order:
+        champions.setdefault(membership[genomes[i].key], i)
+    tested_species = {i for i in champions.values() if i in balanced}
+    assert tested_species
+    assert evaluator.first_solved["species"] == (0, min(tested_species) + 1)
+    for k in range(1, 6):
+        indices = [i for i in order[:k] if i in balanced]
+        assert evaluator.first_solved.get(k) == ((0, min(indices) + 1) if indices else None)
+    assert evaluator.first_solved["species or top 5"] == min(
+        evaluator.first_solved["species"], evaluator.first_solved.get(5, (99, 99)))
+    # the winners are the species rule's; a genome in both sets was tested once
+    assert [evaluator.is_solution(g) for g in genomes] == \
+        [i in tested_species for i in range(20)]
+    tested = tested_species | {i for i in order[:5] if i in balanced}
+    assert evaluator.log["balanced_trial"] == len(tested)
+
+
 def test_run_seeds_in_a_pool_matches_serial_runs():
     config = NeatConfig(population_size=30)
     serial = list(cp.run_seeds(config, 3, cp.GruauEvaluator, [3, 4], 2))
