@@ -405,7 +405,7 @@ class GruauEvaluator:
             self.first_solved[either] = min(stops)
 
     def _passes_once(self, genomes, i) -> bool:
-        """``_passes`` of genome ``i``, tested at most once a generation."""
+        """Test genome ``i`` with ``_passes``, at most once a generation."""
         if i not in self._verdicts:
             self._verdicts[i] = self._passes(genomes[i])
         return self._verdicts[i]
