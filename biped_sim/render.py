@@ -17,6 +17,7 @@ cost twice the time.  Ground ticks every 0.5 m make forward motion visible.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -185,18 +186,21 @@ def build_parser(prog: str = "render") -> argparse.ArgumentParser:
     return parser
 
 
-def run_cli(args, controller_factory=None, inputs: InputsConfig | None = None) -> int:
+def run_cli(args, controller_factory=None, inputs: InputsConfig | None = None,
+            sim: SimConfig | None = None, episode: EpisodeConfig | None = None) -> int:
     """Render one episode as the parsed ``args`` say and print where the pictures went.
 
     ``controller_factory(runner)`` gives the controller (default: ``--controller``);
-    ``inputs`` configures the sensors the controller expects.
+    ``inputs`` configures the sensors the controller expects; ``sim`` and ``episode``
+    are the physics and the rules to run (default: the library's), ``--steps`` caps
+    the episode and ``--no-termination`` switches its rules off.
     """
-    episode = EpisodeConfig(max_steps=args.steps)
+    episode = dataclasses.replace(episode or EpisodeConfig(), max_steps=args.steps)
     if args.no_termination:
         episode = episode.only_rules()
     factory = controller_factory or (lambda r: make_controller(args.controller, r, args.seed))
     inputs = inputs or InputsConfig()
-    with EpisodeRunner(sim=SimConfig(), episode=episode, inputs=inputs) as runner:
+    with EpisodeRunner(sim=sim or SimConfig(), episode=episode, inputs=inputs) as runner:
         paths = render_episode(runner, factory(runner), args.out, every=args.every,
                                width=args.width, height=args.height)
         result = runner.result()

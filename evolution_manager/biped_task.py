@@ -20,6 +20,21 @@ from neat_brain.evaluators import EvalResult, ProcessPoolEvaluator, SerialEvalua
 from neat_brain.genome import Genome, genome_from_dict, genome_to_dict
 
 
+def recorded_settings(genome):
+    """Return the RunConfig the genome was evolved under (its sim, episode, inputs, fitness).
+
+    A manager-written genome records it in ``metadata.sim_settings``; one that records
+    none gets the library's defaults (:func:`carries_settings` tells which).
+    """
+    return run_config_from_dict(dict((genome.metadata or {}).get("sim_settings") or {}),
+                                source="the genome's metadata.sim_settings")
+
+
+def carries_settings(genome) -> bool:
+    """Whether the genome records the settings it was evolved under."""
+    return bool((genome.metadata or {}).get("sim_settings"))
+
+
 def make_runner(config) -> EpisodeRunner:
     return EpisodeRunner(sim=config.sim, episode=config.episode, inputs=config.inputs)
 

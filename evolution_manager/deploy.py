@@ -32,8 +32,7 @@ import time
 from pathlib import Path
 
 from biped_sim.markers import marker_every
-from evolution_manager.biped_task import render_walk, score_summary
-from evolution_manager.run_config import run_config_from_dict
+from evolution_manager.biped_task import recorded_settings, render_walk, score_summary
 from evolution_manager.workers import (WorkerPair, genome_sim_parameters, node_command,
                                        write_params_file, write_sim_params)
 from msg_config.interface import QOS_PROFILES, TOPICS
@@ -78,12 +77,6 @@ def deployable(genome_path: Path):
 def sim_settings_parameters(genome) -> dict:
     """Return the flat sim parameters of the settings the genome was evolved with."""
     return genome_sim_parameters(genome.metadata)
-
-
-def recorded_settings(genome):
-    """Return the RunConfig the genome was evolved under (its sim, episode, inputs, fitness)."""
-    return run_config_from_dict(dict(genome.metadata.get("sim_settings", {})),
-                                source="the genome's metadata.sim_settings")
 
 
 def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: float = 600.0,

@@ -10,7 +10,10 @@ A genome must carry its ``output_map``: every genome the manager writes does (a
 run's champion.json and champions/gen-*.json, the payloads sent to brains).  One
 without is refused rather than given a map guessed here, because a guess (the
 library's default margin) is how pictures came to show another motion than the
-one scored.  The sensors follow the genome's ``metadata.input_names``.
+one scored.  The episode is the one the genome was scored in: the physics, the early-termination
+rules and the sensors of its ``metadata.sim_settings`` (``--steps`` caps it,
+``--no-termination`` switches the rules off); a genome that records no settings is
+run with the library's, its sensors following ``metadata.input_names``.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import sys
 
 from biped_sim.config import InputsConfig
 from biped_sim.render import build_parser, run_cli
+from evolution_manager.biped_task import carries_settings, recorded_settings
 from neat_brain.controller import BrainController
 from neat_brain.genome import load_genome
 
@@ -39,9 +43,14 @@ def main(argv=None) -> int:
         return run_cli(args)
     try:
         controller, inputs = genome_controller(args.genome)
+        genome = load_genome(args.genome)
+        recorded = recorded_settings(genome) if carries_settings(genome) else None
     except ValueError as exc:  # GenomeFormatError, MissingOutputMap, ConfigError
         parser.exit(2, f"render: {exc}\n")
-    return run_cli(args, lambda _runner: controller, inputs)
+    if recorded is None:
+        return run_cli(args, lambda _runner: controller, inputs)
+    return run_cli(args, lambda _runner: controller, recorded.inputs,
+                   sim=recorded.sim, episode=recorded.episode)
 
 
 if __name__ == "__main__":

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from biped_sim.skeleton import GRAVITY
-from evolution_manager.biped_task import controller_for, make_runner
+from evolution_manager.biped_task import (carries_settings, controller_for, make_runner,
+                                          recorded_settings)
 from evolution_manager.run_config import (RunConfig, merge_mappings, override, preset_path,
                                           resolve_extends, run_config_from_dict)
 from evolution_manager.worlds import world_config
@@ -259,10 +260,9 @@ def validate_genome(genome, config: RunConfig, max_steps: int | None = None,
 
 def genome_settings(genome) -> RunConfig:
     """Return the RunConfig stored in the genome's ``metadata.sim_settings``."""
-    settings = (genome.metadata or {}).get("sim_settings")
-    if not settings:
+    if not carries_settings(genome):
         raise ValueError("the genome carries no metadata.sim_settings: give --config")
-    return run_config_from_dict(dict(settings), source="the genome's metadata.sim_settings")
+    return recorded_settings(genome)
 
 
 def with_physics(config: RunConfig, fragment) -> RunConfig:

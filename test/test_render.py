@@ -76,6 +76,37 @@ def test_a_genome_renders_with_exactly_the_map_stored_in_it(tmp_path):
     assert episode(widened(0.05)) != episode(stored)   # another map is another motion
 
 
+def test_a_genome_renders_in_the_physics_and_rules_it_records(tmp_path):
+    # walker_frame seed 2's first 20 s champion fell after 105 steps when rendered with
+    # the library's rules instead of its own (feet-only fall rule): another motion
+    from evolution_manager.biped_task import controller_for, make_runner, recorded_settings
+    from evolution_manager.render import main as render_main
+    from evolution_manager.run_config import load_run_config, override
+    from neat_brain.genome import genome_from_dict
+    config = override(load_run_config("physics_v1"), **{"episode.max_steps": 30,
+                                                        "episode.fall.bodies": ["head"]})
+    data = hand_genome(widened(0.02))
+    data["metadata"]["sim_settings"] = config.to_dict()
+    path = tmp_path / "genome.json"
+    path.write_text(json.dumps(data))
+    out = tmp_path / "out"
+    assert render_main(["--genome", str(path), "--out", str(out), "--steps", "30",
+                        "--width", "64", "--height", "48"]) == 0
+    rendered = json.loads((out / "walk.json").read_text())
+    genome = genome_from_dict(data)
+    assert recorded_settings(genome).sim.physics_hz == 240
+
+    def episode(run_config):
+        runner = make_runner(run_config)
+        try:
+            return runner.run(controller_for(genome, run_config)).to_dict()
+        finally:
+            runner.close()
+    assert {k: rendered[k] for k in episode(config)} == episode(config)
+    library = override(load_run_config("paper_exp1"), **{"episode.max_steps": 30})
+    assert episode(library) != episode(config)    # v2 physics: another motion
+
+
 def test_a_genome_without_its_map_is_refused(tmp_path, capsys):
     from evolution_manager.render import main as render_main
     path = tmp_path / "bare.json"
