@@ -72,6 +72,7 @@ class EpisodeResult:
     mean_step_length: float = 0.0   # mean forward distance between them (m)
     positive_work: float = 0.0      # J: the muscles' positive mechanical work, every substep
     body_weight: float = 0.0        # N: m g (cost of transport = positive_work / (m g d))
+    flight_steps: int = 0           # control steps with both foot flags -1 (neither foot down)
     # One frame (BEHAVIOUR_FRAME) per second, flat, the last frame over the last part second:
     # the centre of mass's x and z relative to the start (m), and each foot's share of the
     # frame's steps on the ground.
@@ -172,6 +173,7 @@ class EpisodeRunner:
         self.done = False
         self.reason: str | None = None
         self._airborne = 0
+        self._flight_steps = 0
         self._start_feet_x = None
         self._start_com_x = None
         self.observation = self._observe()
@@ -198,6 +200,7 @@ class EpisodeRunner:
         self.step_count += 1
         self.observation = self._observe()
         self._gait.update(self.observation.flags, self.observation.feet_x)
+        self._flight_steps += bool((self.observation.flags < 0).all())
         self._record_frame()
         self._check_termination()
         return self.observation
@@ -220,7 +223,8 @@ class EpisodeRunner:
             sim_time=self.step_count * self.control_dt, gait_steps=self._gait.steps,
             mean_step_length=self._gait.mean_length(),
             positive_work=float(self.skeleton.positive_work),
-            body_weight=self.skeleton.total_mass * GRAVITY, behaviour=tuple(self._frames))
+            body_weight=self.skeleton.total_mass * GRAVITY, flight_steps=self._flight_steps,
+            behaviour=tuple(self._frames))
 
     def close(self) -> None:
         self.skeleton.close()

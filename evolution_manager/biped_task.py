@@ -76,7 +76,9 @@ def gait_fitness(summary: dict, config) -> float:
     hopper or slider only unstepped_weight of it.  With a speed cap, distance
     beyond speed_cap * time survived is not counted.  With an energy weight w,
     w * positive_work / (m g) is taken off (a gait of cost of transport c over
-    distance d loses w c d).
+    distance d loses w c d).  With a flight weight v the score is multiplied by
+    max(0, 1 - v * flight_steps / steps): a walk keeps it all, a gait with flight
+    phases loses in proportion to them.
     """
     fit = config.fitness
     distance = max(float(summary["distance"]), 0.0)
@@ -90,6 +92,9 @@ def gait_fitness(summary: dict, config) -> float:
     score = distance * weight + fit.step_bonus * steps + fit.survival_bonus * alive
     if fit.energy_weight > 0.0:
         score -= fit.energy_weight * energy_height(summary)
+    if fit.flight_weight > 0.0:
+        share = int(summary["flight_steps"]) / max(int(summary["steps"]), 1)
+        score *= max(0.0, 1.0 - fit.flight_weight * share)
     return max(score, config.episode.fitness_eps)
 
 

@@ -61,7 +61,7 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "episode.start_velocity_noise": 0
                   "neat.novelty_neighbours": 15, "neat.novelty_weight": 0.5,
                   "neat.novelty_archive_threshold": 1.0, "neat.novelty_archive_raise_above": 4,
                   "neat.novelty_archive_patience": 10, "brain.frame": "sides",
-                  "brain.min_swing_steps": DEFAULT_MIN_SWING_STEPS}
+                  "brain.min_swing_steps": DEFAULT_MIN_SWING_STEPS, "fitness.flight_weight": 0.0}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -185,6 +185,12 @@ class FitnessConfig:
         doc="gait mode: metres taken off per metre of height the muscles' positive work "
             "could lift the body (positive_work / (m g)); a gait with cost of transport c "
             "keeps (1 - energy_weight * c) of its distance term; 0 = no energy term")
+    flight_weight: float = setting(
+        0.0, minimum=0.0,
+        doc="gait mode: the score is multiplied by max(0, 1 - flight_weight * flight share), "
+            "the flight share being the share of control steps with both foot flags -1 "
+            "(walking has none; a jog, a hop or a bounce after each impact has some); "
+            "0 = no flight term")
     behaviour_seconds: int = setting(
         30, minimum=1, maximum=100_000,
         doc="novelty search (neat.selection novelty or blend): a genome's behaviour is its "

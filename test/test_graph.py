@@ -354,10 +354,20 @@ def test_the_stance_swing_frame_travels_to_the_brain_and_gives_the_same_bits(gra
     expected = InProcessEvaluator(config, workers=1).evaluate(genomes)
     sides = InProcessEvaluator(CONFIG, workers=1).evaluate(genomes)
     assert not any(same(a, b) for a, b in zip(expected, sides)), "the frame must matter here"
+    # the flight term scores what the sim counts: the count crosses the graph too
+    airborne = override(config, **{"fitness.mode": "gait", "fitness.flight_weight": 5.0})
+    expected_airborne = InProcessEvaluator(airborne, workers=1).evaluate(genomes)
+    grounded = InProcessEvaluator(override(airborne, **{"fitness.flight_weight": 0.0}),
+                                  workers=1).evaluate(genomes)
+    assert all(r.info["flight_steps"] > 0 for r in expected_airborne)
+    assert not any(same(a, b) for a, b in zip(expected_airborne, grounded))
     evaluator = graph["evaluator"]
-    evaluator.config = config          # only the genomes' payload changes: no sim setting
     try:
+        evaluator.config = config      # only the genomes' payload changes: no sim setting
         results = evaluator.evaluate(genomes)
+        evaluator.config = airborne    # nor does the fitness: the manager scores
+        results_airborne = evaluator.evaluate(genomes)
     finally:
         evaluator.config = CONFIG
     assert all(same(a, b) for a, b in zip(results, expected)), (results, expected)
+    assert all(same(a, b) for a, b in zip(results_airborne, expected_airborne))

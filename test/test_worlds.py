@@ -19,7 +19,7 @@ import pytest
 from biped_sim.config import EpisodeConfig, SimConfig
 from biped_sim.episode import EpisodeRunner
 from biped_sim.skeleton import GRAVITY
-from evolution_manager.biped_task import replay_episode, score_summary
+from evolution_manager.biped_task import controller_for, make_runner, replay_episode, score_summary
 from evolution_manager.run_config import (WORLDS, RunConfig, config_digest, load_run_config,
                                           override)
 from evolution_manager.validate import SubstepRecorder, genome_settings
@@ -157,6 +157,43 @@ def test_the_energy_term_takes_weight_times_work_over_body_weight_off_the_gait_s
     assert score_summary(summary, paper) == 3.2   # the paper's fitness has no energy term
     old = {k: v for k, v in summary.items() if k not in ("positive_work", "body_weight")}
     assert score_summary(old, costly) == score_summary(old, gait)
+
+
+# ------------------------------------------------------------- flight term
+
+FIRST_V2_WALKER = ROOT / "results" / "probes" / "walker_frame_seed2" / "champions" / \
+    "gen-0029.json"
+
+
+def test_flight_steps_count_the_control_steps_with_both_flags_off():
+    # the first v2 walker has a short flight in most of its strides
+    genome = load_genome(FIRST_V2_WALKER)
+    config = override(genome_settings(genome), **{"episode.max_steps": 300})
+    runner, brain = make_runner(config), controller_for(genome, config)
+    try:
+        obs, both_off = runner.reset(), 0
+        brain.reset()
+        while not runner.done:
+            obs = runner.step(brain(obs))
+            both_off += int(obs.flags[0] < 0 and obs.flags[1] < 0)
+        result = runner.result()
+    finally:
+        runner.close()
+    assert result.steps == 300 and result.flight_steps == both_off > 0
+
+
+def test_the_flight_term_scales_the_gait_score_by_the_flight_share():
+    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
+               "flight_steps": 60}                                 # 10 % in flight
+    gait = override(RunConfig(), **{"fitness.mode": "gait"})
+    airborne = override(gait, **{"fitness.flight_weight": 5.0})
+    assert score_summary(summary, airborne) == pytest.approx(0.5 * score_summary(summary, gait))
+    grounded = dict(summary, flight_steps=0)
+    assert score_summary(grounded, airborne) == score_summary(grounded, gait)
+    paper = override(RunConfig(), **{"fitness.flight_weight": 5.0})
+    assert score_summary(summary, paper) == 3.2   # the paper's fitness has no flight term
+    always = dict(summary, flight_steps=600)
+    assert score_summary(always, airborne) == gait.episode.fitness_eps
 
 
 # ----------------------------------------------- the closed-loop time-step check
