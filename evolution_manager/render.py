@@ -23,16 +23,24 @@ import sys
 from biped_sim.config import InputsConfig
 from biped_sim.render import build_parser, run_cli
 from evolution_manager.biped_task import carries_settings, recorded_settings
+from evolution_manager.run_config import RunConfig
 from neat_brain.controller import BrainController
 from neat_brain.genome import load_genome
 
 
-def genome_controller(path) -> tuple[BrainController, InputsConfig]:
-    """Load a genome file's brain, with the map it stores, and the sensors it expects."""
+def genome_controller(path) -> tuple[BrainController, InputsConfig, RunConfig | None]:
+    """Load a genome file once: its brain (with the map it stores), its sensors, its settings.
+
+    The settings are the RunConfig the genome records (None if it records none); the
+    sensors are theirs, else the ones its ``metadata.input_names`` name.
+    """
     genome = load_genome(path)
     controller = BrainController.from_genome(genome, source=str(path))
+    if carries_settings(genome):
+        recorded = recorded_settings(genome)
+        return controller, recorded.inputs, recorded
     names = genome.metadata.get("input_names")
-    return controller, (InputsConfig.from_input_names(names) if names else InputsConfig())
+    return controller, (InputsConfig.from_input_names(names) if names else InputsConfig()), None
 
 
 def main(argv=None) -> int:
@@ -42,15 +50,12 @@ def main(argv=None) -> int:
     if not args.genome:
         return run_cli(args)
     try:
-        controller, inputs = genome_controller(args.genome)
-        genome = load_genome(args.genome)
-        recorded = recorded_settings(genome) if carries_settings(genome) else None
+        controller, inputs, recorded = genome_controller(args.genome)
     except ValueError as exc:  # GenomeFormatError, MissingOutputMap, ConfigError
         parser.exit(2, f"render: {exc}\n")
-    if recorded is None:
-        return run_cli(args, lambda _runner: controller, inputs)
-    return run_cli(args, lambda _runner: controller, recorded.inputs,
-                   sim=recorded.sim, episode=recorded.episode)
+    return run_cli(args, lambda _runner: controller, inputs,
+                   sim=recorded.sim if recorded else None,
+                   episode=recorded.episode if recorded else None)
 
 
 if __name__ == "__main__":
