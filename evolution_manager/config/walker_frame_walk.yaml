@@ -1,0 +1,18 @@
+# Experiment 3 in the stance/swing frame, stage 4: from a stage-3 population (gaits that
+# last the full episode in four worlds but jog: 10.75 % of the time in flight, duty
+# factor 0.48, and one control step of target latency ends them after 26 s), score in a
+# fifth world, the realtime mode's one step of latency, and multiply the score by
+# (1 - 4 x flight share), so a gait with 10 % flight keeps 60 % and a walk (under 2 %)
+# keeps over 92 %.  Forty-second episodes (the latency failure came at 26 s) keep it at
+# a third of stage 3's physics per genome; stage 5 is the full episode again.
+#   evolve --config walker_frame_walk --seed 2 --init-from runs/walker_frame_long-seed2 \
+#       --backend inprocess                                                          # stage 4
+extends: walker_frame_long
+episode:
+  max_steps: 2400            # 40 s
+worlds:
+  names: [default, physics_2x, friction_low, friction_high, latency]
+fitness:
+  flight_weight: 4.0         # score x max(0, 1 - 4 x share of control steps with both flags -1)
+run:
+  generations: 100
