@@ -4,7 +4,8 @@
 
 Both libraries run the SAME network on the SAME input sequence:
 
-* ``walker``: the shipped biped champion (neat_brain/champions/walker.json);
+* ``walker``: the largest biped champion, the first physics model's walker
+  (results/walker_long/seed3/champion.json: 4 in, 11 out, 10 hidden, 55 links);
 * ``small``: a double-pole-sized recurrent genome (6 inputs + bias, 1 output,
   2 hidden, a self-loop and an output -> hidden loop), fixed weights.
 
@@ -44,7 +45,7 @@ if str(ROOT) not in sys.path:
 from neat_brain.genome import ConnectionGene, Genome, load_genome  # noqa: E402
 from neat_brain.network import RecurrentNetwork  # noqa: E402
 
-WALKER = ROOT / "neat_brain" / "champions" / "walker.json"
+WALKER = ROOT / "results" / "walker_long" / "seed3" / "champion.json"
 SLOPE = 4.9
 NEAT_PYTHON_SLOPE = 5.0
 TOLERANCE = 1e-12

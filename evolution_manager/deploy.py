@@ -8,7 +8,9 @@ Starts a real sim node and a real brain node (the same processes as `ros2 run
 biped_sim sim` and `ros2 run neat_brain brain --ros-args -p genome_file:=...`)
 in lockstep, with the sim settings the genome was evolved under (stored in the
 champion file), runs one episode, prints the distance next to the score
-recorded in the genome file, and renders walk.png / walk.gif.
+recorded in the genome file, prints the genome's physical-validity report
+(``evolution_manager.validate``, in process, over the same episode length;
+``--no-validate`` skips it) and renders walk.png / walk.gif.
 
 With ``--bag DIR`` it records the episode's topics (foot contacts, targets,
 the episode summary and the skeleton markers) as a rosbag2 in MCAP storage,
@@ -373,6 +375,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--max-steps", type=int, help="cap the episode (default: as evolved)")
     parser.add_argument("--render-steps", type=int, default=1200, help="steps rendered to the GIF")
     parser.add_argument("--no-render", action="store_true")
+    parser.add_argument("--no-validate", action="store_true",
+                        help="skip the physical-validity report (in process, after the walk)")
     parser.add_argument("--bag", type=Path, metavar="DIR",
                         help="record the episode's topics as a rosbag2 (MCAP) in DIR (a new "
                              "folder; needs the rosbags package)")
@@ -455,10 +459,22 @@ def deploy(args, genome_path: Path, genome) -> None:
     if args.bag is not None:
         print(f"[deploy] wrote {args.bag} (rosbag2, MCAP): "
               + ", ".join(f"{name} {count}" for name, count in counts.items()))
+    if not args.no_validate:
+        print_validity(genome, args.max_steps)
     if not args.no_render:
         steps = min(args.render_steps, int(summary["steps"]))
         for path in render(genome_path, args.out, steps).values():
             print(f"[deploy] wrote {path}")
+
+
+def print_validity(genome, max_steps: int | None) -> None:
+    """Print the genome's physical-validity report over the episode deploy just walked."""
+    from evolution_manager.validate import format_report, validate_genome
+    print("[deploy] physical-validity report (in process, the variants of "
+          "`ros2 run evolution_manager validate`):", flush=True)
+    report = validate_genome(genome, recorded_settings(genome), max_steps)
+    for line in format_report(report):
+        print(f"[deploy]   {line}")
 
 
 def report(summary: dict, genome, max_steps: int | None) -> None:

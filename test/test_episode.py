@@ -283,11 +283,11 @@ def test_stalled_rule_ends_a_standing_episode_after_its_window():
 
 
 def test_stalled_rule_leaves_a_walker_alone():
-    """The shipped walker never stalls, so the rule changes nothing of its episode."""
+    """The first-physics walker never stalls, so the rule changes nothing of its episode."""
     from evolution_manager.biped_task import make_runner, run_episode
     from evolution_manager.run_config import override, run_config_from_dict
     from neat_brain.genome import load_genome
-    genome = load_genome(ROOT / "neat_brain" / "champions" / "walker.json")
+    genome = load_genome(ROOT / "results" / "walker_long" / "seed3" / "champion.json")
     config = run_config_from_dict(genome.metadata["sim_settings"])
     watched = override(config, **{"episode.stalled.enabled": True})
     results = [run_episode(make_runner(c), genome, c).info for c in (config, watched)]

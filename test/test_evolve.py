@@ -226,10 +226,11 @@ def test_fitness_modes_score_the_same_summary_as_documented():
 def test_make_deploy_replays_the_shipped_champion_identically(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(14)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
-    # deploy's own --timeout ends first, so a stall says where each node was.
+    # deploy's own --timeout ends first, so a stall says where each node was.  The whole
+    # 10,000-step episode at 960 Hz through the graph: about a minute of a quiet core.
     done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--no-render",
-                           "--timeout", "240"],
-                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=400)
+                           "--no-validate", "--timeout", "900"],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=1200)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "(identical)" in done.stdout, done.stdout
 

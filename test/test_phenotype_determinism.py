@@ -31,6 +31,7 @@ from neat_brain.network import (FeedForwardNetwork, RecurrentNetwork,  # noqa: E
                                 steepened_sigmoid)
 
 WALKER = ROOT / "neat_brain" / "champions" / "walker.json"
+FOUR_INPUT_WALKER = ROOT / "results" / "walker_long" / "seed3" / "champion.json"   # + torso
 EXP_ULP_EXACT = 1.5       # documented bound against the exact value
 EXP_ULP_LIBM = 2.0        # and against math.exp (itself within 1 ulp)
 
@@ -209,7 +210,7 @@ def test_outputs_are_a_list_of_plain_floats(make):
 
 
 def test_nan_inputs_propagate_and_bad_lengths_are_refused():
-    g = load_genome(WALKER)
+    g = load_genome(FOUR_INPUT_WALKER)
     net = RecurrentNetwork.from_genome(g)
     net.compile()                                       # NaN makes it fall back
     net.step([1.0, -1.0, 0.0, 0.0])
@@ -227,7 +228,7 @@ def test_nan_inputs_propagate_and_bad_lengths_are_refused():
 def test_copies_keep_state_and_bits():
     import copy
     net = RecurrentNetwork.from_genome(load_genome(WALKER))
-    rows = input_rows(4, 2 * network.COMPILE_AFTER + 20)
+    rows = input_rows(net.num_inputs, 2 * network.COMPILE_AFTER + 20)
     for row in rows[:-10]:
         net.step(row)
     twins = [copy.copy(net), copy.deepcopy(net)]
@@ -277,7 +278,7 @@ net = RecurrentNetwork.from_genome(genome)
 outputs = []
 for t in range(600):
     row = [1.0 if (t // 20) % 2 == 0 else -1.0, -1.0 if (t // 20) % 2 == 0 else 1.0,
-           0.3 * ((t % 37) / 37.0 - 0.5), 0.01 * ((t * 7919) % 101 - 50)]
+           0.3 * ((t % 37) / 37.0 - 0.5), 0.01 * ((t * 7919) % 101 - 50)][:genome.num_inputs]
     outputs.append(" ".join(v.hex() for v in net.step(row)))
 config = override(run_config_from_dict(genome.metadata["sim_settings"]),
                   **{"episode.max_steps": 600})

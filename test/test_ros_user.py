@@ -26,14 +26,19 @@ from biped_sim.config import SimConfig  # noqa: E402
 from biped_sim.node import SimNode  # noqa: E402
 from evolution_manager.biped_task import genome_payload  # noqa: E402
 from evolution_manager.run_config import RunConfig  # noqa: E402
-from evolution_manager.workers import WorkerPair, sim_params_text  # noqa: E402
+from evolution_manager.workers import (WorkerPair, sim_params_text,  # noqa: E402
+                                       write_sim_params)
 from graph_helpers import private_context, small_weight_genomes  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
+from neat_brain.genome import load_genome  # noqa: E402
 from neat_brain.node import BrainNode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAMPION = ROOT / "neat_brain" / "champions" / "walker.json"
 CHAMPION_PARAMS = ROOT / "neat_brain" / "champions" / "walker.params.yaml"
+# A champion that needs more than the default sim's two foot flags (+ torso pitch and its
+# velocity): the first-physics walker, shipped as walker.json before the v2 walkers.
+FOUR_INPUT_CHAMPION = ROOT / "results" / "walker_long" / "seed3" / "champion.json"
 HANG_GUARD_S = 120.0  # only reached when something is broken; nothing waits on it otherwise
 
 
@@ -187,7 +192,7 @@ def test_the_champion_walks_on_a_sim_started_with_its_params_file(graph):
     labels = {m.layout.dim[0].label for m in inputs}
     # (a slow reader may miss steps in between: keep-last history, like any subscriber)
     steps = {f"lockstep:{episode}:{k}" for k in range(30)}
-    assert all(len(m.data) == 4 for m in inputs)
+    assert all(len(m.data) == load_genome(CHAMPION).num_inputs for m in inputs)
     assert {f"lockstep:{episode}:0", f"lockstep:{episode}:29"} <= labels <= steps
     assert {m.layout.dim[0].label for m in targets} <= steps
     ended = f"episode {episode} ended by max_steps after 30 steps"
@@ -196,23 +201,35 @@ def test_the_champion_walks_on_a_sim_started_with_its_params_file(graph):
     sim_log, brain_log = graph.log(ns, "sim"), graph.log(ns, "brain")
     assert f"episode {episode} started at start-up" in sim_log, sim_log
     assert "call biped/reset for another" in sim_log
-    assert "needs 4 inputs" not in brain_log and "malformed" not in brain_log, brain_log
+    assert " inputs (" not in brain_log and "malformed" not in brain_log, brain_log
 
 
-def test_a_plain_sim_gets_one_clear_error_from_the_champions_brain(graph):
+@pytest.fixture
+def four_input_champion(tmp_path) -> tuple[Path, Path]:
+    """(genome file, its params file): a champion that a plain sim cannot feed."""
+    genome_file = tmp_path / "walker4.json"
+    genome_file.write_text(FOUR_INPUT_CHAMPION.read_text())
+    params = write_sim_params(genome_file)
+    return genome_file, params
+
+
+def test_a_plain_sim_gets_one_clear_error_from_the_champions_brain(graph, four_input_champion):
+    champion, champion_params = four_input_champion
     ns = "/plain"
     graph.start("biped_sim.node", ns, "sim", "-p", "episode.max_steps:=30")
-    graph.start("neat_brain.node", ns, "brain", "-p", f"genome_file:={CHAMPION}")
+    graph.start("neat_brain.node", ns, "brain", "-p", f"genome_file:={champion}")
     graph.spin_until(lambda: "needs 4 inputs" in graph.log(ns, "brain"))
     brain_log = graph.log(ns, "brain")
     assert "torso_pitch, torso_pitch_velocity" in brain_log
-    assert f"ros2 run biped_sim sim --ros-args --params-file {CHAMPION_PARAMS}" in brain_log
+    assert f"ros2 run biped_sim sim --ros-args --params-file {champion_params}" in brain_log
     assert "malformed" not in brain_log
 
 
-def test_the_brain_says_a_wrong_input_count_once_per_genome(context, monkeypatch):
+def test_the_brain_says_a_wrong_input_count_once_per_genome(context, monkeypatch,
+                                                            four_input_champion):
+    champion, champion_params = four_input_champion
     brain = BrainNode(context=context,
-                      parameter_overrides=[Parameter("genome_file", value=str(CHAMPION))])
+                      parameter_overrides=[Parameter("genome_file", value=str(champion))])
     try:
         logger, answers = Recorder(), []
         monkeypatch.setattr(brain, "get_logger", lambda: logger)
@@ -220,9 +237,9 @@ def test_the_brain_says_a_wrong_input_count_once_per_genome(context, monkeypatch
         for step in (0, 0, 0, 1, 2):   # the sim re-sends, then a stray sim steps on
             brain._on_inputs(ros_contract.lockstep_array([1.0, -1.0], "e-1", step))
         assert len(logger.said["error"]) == 1 and not logger.said["warning"]
-        assert str(CHAMPION_PARAMS) in logger.said["error"][0]
+        assert str(champion_params) in logger.said["error"][0]
         assert not answers
-        brain.set_parameters([Parameter("genome_file", value=str(CHAMPION))])  # a new genome
+        brain.set_parameters([Parameter("genome_file", value=str(champion))])  # a new genome
         brain._on_inputs(ros_contract.lockstep_array([1.0, -1.0], "e-2", 0))
         assert len(logger.said["error"]) == 2
     finally:

@@ -36,6 +36,8 @@ from neat_brain.genome import load_genome  # noqa: E402
 
 RESULTS = ROOT / "results"
 WALKER = ROOT / "neat_brain" / "champions" / "walker.json"
+# The first-physics walker (shipped as walker.json until the v2 walkers): its v1 verdict.
+V1_WALKER = RESULTS / "walker_long" / "seed3" / "champion.json"
 
 
 def champion(experiment: str, seed: int):
@@ -75,7 +77,8 @@ def test_every_committed_result_states_its_physics():
         assert {row.get("physics", "v1") for row in rows} == {name}, path
         for champion in sorted(path.parent.glob("seed*/champion.json")):
             assert physics_name(genome_settings(load_genome(champion)).sim) == name, champion
-    assert physics_name(genome_settings(load_genome(WALKER)).sim) == "v1"
+    assert physics_name(genome_settings(load_genome(V1_WALKER)).sim) == "v1"
+    assert physics_name(genome_settings(load_genome(WALKER)).sim) == "v2"    # the shipped one
 
 
 def test_engine_settings_reach_bullet():
@@ -104,7 +107,8 @@ def test_the_substep_observer_sees_every_substep_and_changes_nothing():
     with make_runner(config) as runner:
         runner.substep_observer = lambda skeleton, torque: seen.append(np.array(torque))
         watched = runner.run(controller_for(genome, config)).to_dict()
-    assert len(seen) == 4 * watched["steps"] and seen[0].shape == (11,)
+    substeps = config.sim.physics_hz // config.sim.control_hz
+    assert len(seen) == substeps * watched["steps"] and seen[0].shape == (11,)
     assert watched == replay_episode(genome, config)
 
 
@@ -145,8 +149,8 @@ def test_standing_pose_for_20_s_is_physically_valid(physics, sink_mm):
 
 # ------------------------------------------------------------------ the committed champions
 
-def test_walker_json_fails_the_time_step_the_velocity_clamp_and_free_support():
-    genome = load_genome(WALKER)
+def test_the_v1_walker_fails_the_time_step_the_velocity_clamp_and_free_support():
+    genome = load_genome(V1_WALKER)
     config = with_physics(genome_settings(genome), "physics_v1")
     report = validate_genome(genome, config, max_steps=300)
     runs, m = report["runs"], report["measures"]

@@ -4,20 +4,21 @@
 /**:
   ros__parameters:
     sim:
-      physics_hz: 240
+      physics_hz: 960
       control_hz: 60
       solver_iterations: 20
       ground_friction: 0.8
       self_collision: true
+      muscle_model: hill
       muscle_strength_scale: 1.0
-      contact_sensing: last_substep
-      muscle_model: pid_v1
-      foot_sensing: contact
+      contact_sensing: control_step
+      foot_sensing: load
       foot_load_threshold: 0.05
+      action_delay_steps: 0
       engine:
-        max_joint_velocity: 100.0
-        linear_damping: 0.03999999910593033
-        angular_damping: 0.03999999910593033
+        max_joint_velocity: 1000.0
+        linear_damping: 0.0
+        angular_damping: 0.0
         joint_damping: 0.0
         link_friction: 1.0
         rolling_friction: 0.0
@@ -65,7 +66,5 @@
         window_steps: 600
         min_progress: 1.0
       min_step_length: 0.1
-    inputs:
-      extra:
-      - torso_pitch
-      - torso_pitch_velocity
+      start_velocity_noise: 0.0
+      start_noise_seed: 0
