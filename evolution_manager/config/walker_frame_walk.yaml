@@ -3,16 +3,13 @@
 # factor 0.48, and one control step of target latency ends them after 26 s), score in a
 # fifth world, the realtime mode's one step of latency, and multiply the score by
 # (1 - 4 x flight share), so a gait with 10 % flight keeps 60 % and a walk (under 2 %)
-# keeps over 92 %.  Forty-second episodes (the latency failure came at 26 s) keep it at
-# a third of stage 3's physics per genome; stage 5 is the full episode again.
+# keeps over 92 %.  Still the full episode: a 40 s version of this stage bred in three
+# generations a gait that lasts 40 s in all five worlds but only 40-69 s of the 166.7 s
+# (it forgets what stage 3 selected for), so the episode stays whole.
 #   evolve --config walker_frame_walk --seed 2 --init-from runs/walker_frame_long-seed2 \
 #       --backend inprocess                                                          # stage 4
 extends: walker_frame_long
-episode:
-  max_steps: 2400            # 40 s
 worlds:
   names: [default, physics_2x, friction_low, friction_high, latency]
 fitness:
   flight_weight: 4.0         # score x max(0, 1 - 4 x share of control steps with both flags -1)
-run:
-  generations: 100
