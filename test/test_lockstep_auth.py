@@ -11,6 +11,7 @@ HANG_GUARD_S reached only when something is broken.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import os
 import signal
@@ -157,8 +158,9 @@ class Manager:
         for pair in self.pairs:
             if not pair.processes:
                 pair.start()
+        self.said: list[str] = []          # what the evaluator logs (restarts and why)
         self.evaluator = GraphEvaluator(self.node, config, namespaces, self.pairs,
-                                        log=lambda *_: None, **evaluator_args)
+                                        log=self.said.append, **evaluator_args)
 
     def spin_until(self, predicate) -> None:
         spin_until(self.evaluator.executor, predicate)
@@ -267,11 +269,17 @@ class Hijacker:
         self.recorded = {"foot_contacts": [], "target_angles": []}
         self.seen: set = set()
         self.attacks = 0
-        intruder.subscribe(namespace, "foot_contacts", self.on_observation)
-        intruder.subscribe(namespace, "target_angles", self.on_answer)
+        self.listening = [intruder.subscribe(namespace, "foot_contacts", self.on_observation),
+                          intruder.subscribe(namespace, "target_angles", self.on_answer)]
 
     def ready(self) -> bool:
-        return all(p.get_subscription_count() for p in (self.targets, self.inputs))
+        """Both ways matched: the pair hears the forgeries and the hijacker hears the pair.
+
+        (Matching only the pair's readers let a quick evaluation end before the hijacker
+        heard its first observation: no attack at all, on a loaded machine.)
+        """
+        return (all(p.get_subscription_count() for p in (self.targets, self.inputs))
+                and all(s.get_publisher_count() for s in self.listening))
 
     def on_answer(self, msg) -> None:
         if len(msg.layout.dim) > 1:   # the brain's (signed): worth replaying later
@@ -362,13 +370,21 @@ def test_forged_copied_and_replayed_lockstep_messages_change_nothing(run, refere
         hijacker = Hijacker(intruder, namespace)
         intruder.thread.start()
         manager.spin_until(hijacker.ready)   # the attack reaches the pair, or means nothing
-        results = manager.evaluator.evaluate(genomes + genomes, timeout_s=HANG_GUARD_S)
-        assert hijacker.attacks > 10
-        counts = manager.evaluator.last_counts
+        before = dict(manager.evaluator.counts)
+        results, wanted = [], []
+        # Matched is not yet delivered: the sim's writer may take longer to see the
+        # hijacker than the hijacker takes to see it, and a quick evaluation can end
+        # unattacked.  So evaluate again until the attack has been under way.
+        while hijacker.attacks <= 10:
+            assert len(results) < 20 * len(genomes), "the hijacker never heard the pair"
+            results += manager.evaluator.evaluate(genomes + genomes, timeout_s=HANG_GUARD_S)
+            wanted += expected + expected
+        counts = collections.Counter(manager.evaluator.counts)
+        counts.subtract(before)
         # The brain reports its rejects every report_period_s: wait for the report.
         manager.spin_until(lambda: manager.evaluator.counts["brain_rejected_mac"]
                            and manager.evaluator.counts["brain_out_of_order"])
-    assert all(same(a, b) for a, b in zip(results, expected + expected)), (results, expected)
+    assert all(same(a, b) for a, b in zip(results, wanted)), (results, wanted)
     # A forgery reaches the sim's MAC check only if it lands between an observation and
     # the brain's answer, a race the brain usually wins (one fresh-clone run: 0 of 2,744
     # forgeries): the check itself is made certain by the test above.
@@ -471,11 +487,19 @@ def test_a_restarted_pair_is_configured_on_its_ready_signal_not_a_request_timeou
                                            "graph.startup_timeout_s": 2 * HANG_GUARD_S})
     try:
         for _ in range(3):
-            restarts = evaluator.restarts
+            restarts, said = evaluator.restarts, len(manager.said)
             os.kill(manager.pairs[0].processes[0].pid, signal.SIGKILL)
             manager.pairs[0].processes[0].wait()
             results = evaluator.evaluate(genomes[:1], timeout_s=HANG_GUARD_S)
-            assert evaluator.restarts == restarts + 1
+            # The kill's restart comes first.  On a loaded machine the fresh pair's first
+            # episode has (rarely) stalled and been restarted once more, bounded and with
+            # the same result; what must never happen is a restart for start-up or
+            # configuration, the requests this test says are sent on the ready signal.
+            reasons = [line for line in manager.said[said:] if "restarting it" in line]
+            assert len(reasons) == evaluator.restarts - restarts >= 1, manager.said[said:]
+            assert "a worker process exited" in reasons[0], reasons
+            assert not [line for line in reasons if "configuring" in line
+                        or "did not come up" in line], reasons
             assert same(results[0], expected[0])
         assert evaluator.workers[0].failures_in_a_row == 0
     finally:
