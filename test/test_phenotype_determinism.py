@@ -365,6 +365,8 @@ def test_same_episode_without_glibc_fma_variants(default_probe):
     probe = run_probe(GLIBC_TUNABLES="glibc.cpu.hwcaps=-AVX2,-FMA")
     assert probe["network"] == default_probe["network"]
     assert probe["last_outputs"] == default_probe["last_outputs"]
-    if probe["trace"] != default_probe["trace"]:
+    # A two-flag walker's trace (flags and targets) can survive the change while the
+    # physics under it does not: the summary's positions show it.
+    if probe["trace"] != default_probe["trace"] or probe["summary"] != default_probe["summary"]:
         pytest.xfail("PyBullet calls glibc's libm (sin, cos, ...), whose FMA variants glibc "
-                     "picks by CPU feature: the episode's observations change")
+                     "picks by CPU feature: the episode's motion changes")
