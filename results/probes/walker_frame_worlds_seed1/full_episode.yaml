@@ -1,0 +1,3 @@
+extends: walker_frame_worlds
+episode:
+  max_steps: 10000
