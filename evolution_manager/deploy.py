@@ -35,6 +35,7 @@ from pathlib import Path
 
 from biped_sim.markers import marker_every
 from evolution_manager.biped_task import recorded_settings, render_walk, score_summary
+from evolution_manager.validate import format_report, validate_genome
 from evolution_manager.workers import (WorkerPair, genome_sim_parameters, node_command,
                                        write_params_file, write_sim_params)
 from msg_config.interface import QOS_PROFILES, TOPICS
@@ -469,7 +470,6 @@ def deploy(args, genome_path: Path, genome) -> None:
 
 def print_validity(genome, max_steps: int | None) -> None:
     """Print the genome's physical-validity report over the episode deploy just walked."""
-    from evolution_manager.validate import format_report, validate_genome
     print("[deploy] physical-validity report (in process, the variants of "
           "`ros2 run evolution_manager validate`):", flush=True)
     report = validate_genome(genome, recorded_settings(genome), max_steps)

@@ -5,8 +5,14 @@ from __future__ import annotations
 import contextlib
 import os
 import random
+from pathlib import Path
 
 from neat_brain.genome import ConnectionGene, Genome, fully_connected
+
+# The first physics model's walker (neat_brain/champions/walker.json until the v2 walker
+# replaced it): four inputs (the foot flags + torso pitch and its velocity), v1 verdicts.
+V1_WALKER = Path(__file__).resolve().parents[1] / "results" / "walker_long" / "seed3" / \
+    "champion.json"
 
 # Each test module that starts nodes takes its own ROS domain (0-101 are safe on
 # Linux) so parallel test runs and other graphs on this machine never cross-talk.

@@ -14,6 +14,7 @@ from biped_sim.config import (BothFeetOffRule, EpisodeConfig, FeetBehindRule, In
 from biped_sim.episode import TERMINATION_REASONS, EpisodeRunner
 from biped_sim.render import SineController, StandController
 from evolution_manager.run_config import load_run_config
+from graph_helpers import V1_WALKER
 from msg_config.interface import JOINT_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -287,7 +288,7 @@ def test_stalled_rule_leaves_a_walker_alone():
     from evolution_manager.biped_task import make_runner, run_episode
     from evolution_manager.run_config import override, run_config_from_dict
     from neat_brain.genome import load_genome
-    genome = load_genome(ROOT / "results" / "walker_long" / "seed3" / "champion.json")
+    genome = load_genome(V1_WALKER)
     config = run_config_from_dict(genome.metadata["sim_settings"])
     watched = override(config, **{"episode.stalled.enabled": True})
     results = [run_episode(make_runner(c), genome, c).info for c in (config, watched)]

@@ -23,6 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from graph_helpers import V1_WALKER  # noqa: E402
 from neat_brain import network  # noqa: E402
 from neat_brain.genome import ConnectionGene, Genome, load_genome  # noqa: E402
 from msg_config import fixed_math  # noqa: E402
@@ -31,7 +32,6 @@ from neat_brain.network import (FeedForwardNetwork, RecurrentNetwork,  # noqa: E
                                 steepened_sigmoid)
 
 WALKER = ROOT / "neat_brain" / "champions" / "walker.json"
-FOUR_INPUT_WALKER = ROOT / "results" / "walker_long" / "seed3" / "champion.json"   # + torso
 EXP_ULP_EXACT = 1.5       # documented bound against the exact value
 EXP_ULP_LIBM = 2.0        # and against math.exp (itself within 1 ulp)
 
@@ -210,7 +210,7 @@ def test_outputs_are_a_list_of_plain_floats(make):
 
 
 def test_nan_inputs_propagate_and_bad_lengths_are_refused():
-    g = load_genome(FOUR_INPUT_WALKER)
+    g = load_genome(V1_WALKER)
     net = RecurrentNetwork.from_genome(g)
     net.compile()                                       # NaN makes it fall back
     net.step([1.0, -1.0, 0.0, 0.0])

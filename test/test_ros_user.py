@@ -28,7 +28,7 @@ from evolution_manager.biped_task import genome_payload  # noqa: E402
 from evolution_manager.run_config import RunConfig  # noqa: E402
 from evolution_manager.workers import (WorkerPair, sim_params_text,  # noqa: E402
                                        write_sim_params)
-from graph_helpers import private_context, small_weight_genomes  # noqa: E402
+from graph_helpers import V1_WALKER, private_context, small_weight_genomes  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
 from neat_brain.genome import load_genome  # noqa: E402
 from neat_brain.node import BrainNode  # noqa: E402
@@ -36,9 +36,6 @@ from neat_brain.node import BrainNode  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 CHAMPION = ROOT / "neat_brain" / "champions" / "walker.json"
 CHAMPION_PARAMS = ROOT / "neat_brain" / "champions" / "walker.params.yaml"
-# A champion that needs more than the default sim's two foot flags (+ torso pitch and its
-# velocity): the first-physics walker, shipped as walker.json before the v2 walkers.
-FOUR_INPUT_CHAMPION = ROOT / "results" / "walker_long" / "seed3" / "champion.json"
 HANG_GUARD_S = 120.0  # only reached when something is broken; nothing waits on it otherwise
 
 
@@ -208,7 +205,7 @@ def test_the_champion_walks_on_a_sim_started_with_its_params_file(graph):
 def four_input_champion(tmp_path) -> tuple[Path, Path]:
     """(genome file, its params file): a champion that a plain sim cannot feed."""
     genome_file = tmp_path / "walker4.json"
-    genome_file.write_text(FOUR_INPUT_CHAMPION.read_text())
+    genome_file.write_text(V1_WALKER.read_text())
     params = write_sim_params(genome_file)
     return genome_file, params
 

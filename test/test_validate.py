@@ -33,11 +33,10 @@ from evolution_manager.validate import (format_report, genome_settings,  # noqa:
                                         validate_controller, validate_genome, with_physics)
 from neat_brain.controller import MissingOutputMap  # noqa: E402
 from neat_brain.genome import load_genome  # noqa: E402
+from graph_helpers import V1_WALKER  # noqa: E402
 
 RESULTS = ROOT / "results"
 WALKER = ROOT / "neat_brain" / "champions" / "walker.json"
-# The first-physics walker (shipped as walker.json until the v2 walkers): its v1 verdict.
-V1_WALKER = RESULTS / "walker_long" / "seed3" / "champion.json"
 
 
 def champion(experiment: str, seed: int):
