@@ -150,7 +150,14 @@ class SimConfig:
     action_delay_steps: int = setting(
         0, minimum=0, maximum=10,
         doc="targets act this many control steps after they are given (the standing pose "
-            "until then): the latency of a real controller, or of the realtime mode; 0 = none")
+            "until then): the latency of a real controller; 0 = none")
+    late_target_share: float = setting(
+        0.0, minimum=0.0, maximum=0.5,
+        doc="the share of control steps, drawn at random, that act on the previous step's "
+            "targets instead of their own: the realtime mode's late answers (an answer that "
+            "comes after the next tick is overtaken by the one after it); 0 = none")
+    late_target_seed: int = setting(
+        0, minimum=0, doc="seed of the late_target_share draws (the same steps every episode)")
     engine: EngineConfig = setting(
         default_factory=EngineConfig,
         doc="the Bullet settings that shape the motion, each stated (docs/physics.md)")

@@ -9,7 +9,9 @@ joint limits -> "target_out_of_limits" when that rule is on, else clipped.
 
 Worlds that are a little different (evolution over several of them,
 ``evolution_manager.worlds``, and the validity report): ``sim.action_delay_steps``
-applies each step's targets that many steps late (the standing pose first), and
+applies each step's targets that many steps late (the standing pose first),
+``sim.late_target_share`` has a seeded random share of steps act on the previous
+step's targets (the realtime mode's late answers), and
 ``episode.start_velocity_noise`` starts every episode with a small seeded push of
 the joints.  Every result also reports the muscles' positive mechanical work (J,
 summed over every physics substep) and the body weight, for the cost of transport,
@@ -169,6 +171,10 @@ class EpisodeRunner:
         self.muscles.reset()
         # sim.action_delay_steps: the targets given wait here; the standing pose acts first.
         self._delayed = collections.deque([self.standing_pose] * self.sim.action_delay_steps)
+        # sim.late_target_share: the same draws every episode (a pure function of the genome).
+        self._late = (np.random.default_rng(self.sim.late_target_seed)
+                      if self.sim.late_target_share > 0.0 else None)
+        self._acting = self.standing_pose   # what acted last (the realtime mode's first tick)
         self.step_count = 0
         self.done = False
         self.reason: str | None = None
@@ -196,6 +202,10 @@ class EpisodeRunner:
         if self._delayed:
             self._delayed.append(targets)
             targets = self._delayed.popleft()
+        if self._late is not None:
+            if self._late.random() < self.sim.late_target_share:
+                targets = self._acting   # its answer came after the tick: the last one acts
+            self._acting = targets
         self.skeleton.step(self.muscles, targets, self.substep_observer)
         self.step_count += 1
         self.observation = self._observe()

@@ -16,7 +16,10 @@ Modes
 - ``realtime``: a timer steps the physics at the control rate with the latest
   well-formed targets (the standing pose until the first arrives).  Its
   observations are labelled ``realtime:<episode>:<k>`` (no lockstep: any
-  well-formed target message is taken, none is dropped).
+  well-formed target message is taken, none is dropped).  A step taken before
+  the answer to the previous step's observation arrived is *late*: it acts on
+  older targets, a control step (or more) of latency that lockstep never has.
+  The summary's ``late_targets`` counts them (realtime mode only).
 
 Episodes
 - At start-up the sim starts the first episode by itself when ``autostart``
@@ -133,6 +136,8 @@ class SimNode(Node):
         self.active = False
         self.rejects = Counter()  # messages not taken in the current episode, per reason
         self.last_targets = None
+        self.answered_step = None   # realtime: the observation step last_targets answer
+        self.late_targets = 0       # realtime: steps taken without the answer to the last one
         self._waiting_on = ("", -1)   # (episode, step) pending at the last re-send tick
         self._resends = 0
 
@@ -248,6 +253,7 @@ class SimNode(Node):
         obs = self.runner.reset()
         self.active = True
         self.last_targets = None
+        self.answered_step, self.late_targets = None, 0
         self.rejects = Counter()
         if why:
             self.get_logger().info(f"episode {self.episode_id} started {why}")
@@ -293,6 +299,8 @@ class SimNode(Node):
             self._advance(targets)
         else:
             self.last_targets = targets
+            tag = ros_contract.array_step(msg)
+            self.answered_step = tag[1] if tag and tag[0] == self.episode_id else None
 
     def _count_reject(self, reason: str) -> None:
         # Counted, never logged one by one: a flood must cost no log calls.
@@ -314,6 +322,8 @@ class SimNode(Node):
     def _realtime_tick(self) -> None:
         if not self.active:
             return
+        if self.pending_obs is not None and self.answered_step != self.pending_obs.step:
+            self.late_targets += 1   # the brain's answer to the last observation is not here
         targets = self.last_targets
         if targets is None:
             targets = self.runner.standing_pose
@@ -335,6 +345,8 @@ class SimNode(Node):
         self._publish_telemetry(obs)
         summary = {"episode_id": self.episode_id, **self.runner.result().to_dict(),
                    **{reason: self.rejects[reason] for reason in REJECT_REASONS}}
+        if self.mode == "realtime":
+            summary["late_targets"] = self.late_targets
         self.pub_episode.publish(ros_contract.episode_status(summary, self.guard.secret))
         if self.rejects:  # one line per episode, however many there were
             self.get_logger().warning(f"episode {self.episode_id}: not taken: " + ", ".join(
@@ -342,6 +354,7 @@ class SimNode(Node):
         self.get_logger().info(
             f"episode {self.episode_id} ended by {summary['reason']} after {summary['steps']} "
             f"steps: fitness {summary['fitness']:.4f} m"
+            + (f"; {self.late_targets} steps took late targets" if self.mode == "realtime" else "")
             + ("" if self.auto_reset else "; call biped/reset for another"))
         if self.auto_reset:
             self.start_episode("by auto_reset")

@@ -3,6 +3,7 @@
     make deploy                                   # the best champion shipped in the repo
     python -m evolution_manager.deploy --genome runs/<run>/champion.json
     python -m evolution_manager.deploy --bag runs/deploy/bag   # and record it (rosbag2, MCAP)
+    python -m evolution_manager.deploy --realtime              # as walk.launch.py mode:=realtime
 
 Starts a real sim node and a real brain node (the same processes as `ros2 run
 biped_sim sim` and `ros2 run neat_brain brain --ros-args -p genome_file:=...`)
@@ -11,6 +12,13 @@ champion file), runs one episode, prints the distance next to the score
 recorded in the genome file, prints the genome's physical-validity report
 (``evolution_manager.validate``, in process, over the same episode length;
 ``--no-validate`` skips it) and renders walk.png / walk.gif.
+
+With ``--realtime`` the sim runs in its realtime mode instead, as ``ros2 launch
+biped_sim walk.launch.py mode:=realtime`` runs it: stepped by a wall-clock timer
+with whatever targets have arrived, so the episode takes its sim time in wall
+time and the brain's answers come with the latency the machine gives them.  The
+summary then says how many steps took late targets; the distance is no replay
+of the recorded score (lockstep is), but what a user watching the walker sees.
 
 With ``--bag DIR`` it records the episode's topics (foot contacts, targets,
 the episode summary and the skeleton markers) as a rosbag2 in MCAP storage,
@@ -84,8 +92,11 @@ def sim_settings_parameters(genome) -> dict:
 
 def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: float = 600.0,
                       max_steps: int | None = None, bag: Path | None = None,
-                      markers_hz: float = 0.0, start_timeout_s: float = 60.0) -> tuple:
-    """One lockstep episode on a fresh sim/brain pair: (the sim's summary, bag counts).
+                      markers_hz: float = 0.0, start_timeout_s: float = 60.0,
+                      mode: str = "lockstep") -> tuple:
+    """One episode on a fresh sim/brain pair: (the sim's summary, bag counts).
+
+    ``mode`` is the sim's: lockstep (the evolution's exact episode) or realtime.
 
     With ``bag`` the episode's topics are recorded there (counts: topic -> messages
     written; empty without a bag); ``markers_hz`` > 0 has the sim publish markers.
@@ -103,7 +114,7 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
     keys = () if bag is None else BAG_TOPICS + (("markers",) if markers_hz > 0 else ())
     with tempfile.TemporaryDirectory() as tmp:
         pair = _start_pair(namespace, genome_path, write_params_file(Path(tmp) / "sim.yaml",
-                                                                     params), Path(tmp))
+                                                                     params), Path(tmp), mode)
         ros_contract.init_for_command()
         node = rclpy.create_node("deploy")
         executor = SingleThreadedExecutor()
@@ -121,11 +132,12 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
             rclpy.shutdown()
 
 
-def _start_pair(namespace: str, genome_path: Path, params_file: Path, log_dir: Path):
+def _start_pair(namespace: str, genome_path: Path, params_file: Path, log_dir: Path,
+                mode: str = "lockstep"):
     pair = WorkerPair(namespace, log_dir=log_dir)   # logs: why a node died, if one does
     pair.processes = [
         pair._spawn(node_command("biped_sim.node", namespace,
-                                 {"mode": "lockstep", "autostart": False},
+                                 {"mode": mode, "autostart": False},
                                  ["--params-file", str(params_file)]), "sim"),
         pair._spawn(node_command("neat_brain.node", namespace,
                                  {"genome_file": str(Path(genome_path).resolve())}), "brain"),
@@ -378,6 +390,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-render", action="store_true")
     parser.add_argument("--no-validate", action="store_true",
                         help="skip the physical-validity report (in process, after the walk)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="run the sim in realtime mode (a wall-clock timer, the targets "
+                             "that have arrived), as walk.launch.py mode:=realtime; the summary "
+                             "counts the steps that took late targets")
     parser.add_argument("--bag", type=Path, metavar="DIR",
                         help="record the episode's topics as a rosbag2 (MCAP) in DIR (a new "
                              "folder; needs the rosbags package)")
@@ -401,6 +417,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--markers-hz must be in [0, 1000], got {args.markers_hz:g}")
     if min(args.start_timeout, args.timeout) <= 0:
         parser.error("--start-timeout and --timeout must be > 0")
+    if args.realtime and args.bag is not None:
+        parser.error("--bag records a lockstep episode (every step's observation and "
+                     "answer); leave out --realtime")
     try:
         genome_path = args.genome or default_genome()
         if args.write_params:
@@ -455,7 +474,8 @@ def deploy(args, genome_path: Path, genome) -> None:
     summary, counts = run_through_graph(
         genome_path, max_steps=args.max_steps, bag=args.bag,
         markers_hz=args.markers_hz if args.bag is not None else 0.0,
-        timeout_s=args.timeout, start_timeout_s=args.start_timeout)
+        timeout_s=args.timeout, start_timeout_s=args.start_timeout,
+        mode="realtime" if args.realtime else "lockstep")
     report(summary, genome, args.max_steps)
     if args.bag is not None:
         print(f"[deploy] wrote {args.bag} (rosbag2, MCAP): "
@@ -481,10 +501,17 @@ def report(summary: dict, genome, max_steps: int | None) -> None:
     """Print the episode and its score beside what the genome file records."""
     config = recorded_settings(genome)
     score = score_summary(summary, config)
-    print(f"[deploy] through the graph: distance {summary['fitness']:.4f} m "
-          f"(max(L_x, R_x); centre of mass {summary['distance']:.4f} m) in {summary['steps']} "
-          f"steps ({summary['sim_time']:.1f} s), ended by {summary['reason']}; "
+    realtime = "late_targets" in summary   # only a realtime sim counts them
+    print(f"[deploy] through the graph{' in realtime mode' * realtime}: distance "
+          f"{summary['fitness']:.4f} m (max(L_x, R_x); centre of mass "
+          f"{summary['distance']:.4f} m) in {summary['steps']} steps "
+          f"({summary['sim_time']:.1f} s), ended by {summary['reason']}; "
           f"{summary['gait_steps']} alternating steps of {summary['mean_step_length']:.3f} m")
+    if realtime:
+        print(f"[deploy] realtime: {summary['late_targets']} of {summary['steps']} steps took "
+              "late targets (the brain's answer to the previous observation had not arrived); "
+              "not a replay of the recorded score (lockstep, without --realtime, is)")
+        return
     recorded, where = genome.fitness, "recorded in the genome file"
     worlds = genome.metadata.get("world_fitness")
     if isinstance(worlds, dict):   # evolved over several worlds: this episode is the default's

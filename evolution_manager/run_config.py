@@ -54,9 +54,11 @@ RESULT_SECTIONS = ("seed", "sim", "episode", "inputs", "brain", "fitness", "neat
 # Result settings added after checkpoints began to store the digest, with the value
 # that reproduces the runs made before them: a setting at that value is left out of
 # the digest, so those runs stay resumable (a new setting must be added here).
-LATER_SETTINGS = {"sim.action_delay_steps": 0, "episode.start_velocity_noise": 0.0,
+LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
+                  "sim.late_target_seed": 0, "episode.start_velocity_noise": 0.0,
                   "episode.start_noise_seed": 0, "fitness.energy_weight": 0.0,
                   "worlds.names": [], "worlds.combine": "worst", "worlds.push_velocity": 0.1,
+                  "worlds.late_target_share": 0.02,
                   "fitness.behaviour_seconds": 30, "neat.selection": "fitness",
                   "neat.novelty_neighbours": 15, "neat.novelty_weight": 0.5,
                   "neat.novelty_archive_threshold": 1.0, "neat.novelty_archive_raise_above": 4,
@@ -201,7 +203,8 @@ class FitnessConfig:
 
 WORLD_COMBINES = ("worst", "mean")
 # What each world is: evolution_manager.worlds.world_config.
-WORLDS = ("default", "physics_2x", "friction_low", "friction_high", "latency", "push")
+WORLDS = ("default", "physics_2x", "friction_low", "friction_high", "latency", "late_targets",
+          "push")
 
 
 @dataclass(frozen=True)
@@ -211,13 +214,17 @@ class WorldsConfig:
     names: list[str] = setting(
         default_factory=list,
         doc="the worlds each genome is scored in (evolution_manager.worlds: default, "
-            "physics_2x, friction_low, friction_high, latency, push); empty = only the world "
-            "of the sim/episode sections (the paper)")
+            "physics_2x, friction_low, friction_high, latency, late_targets, push); empty = "
+            "only the world of the sim/episode sections (the paper)")
     combine: str = setting("worst", choices=WORLD_COMBINES,
                            doc="a genome's fitness: its worst world's, or the mean over them")
     push_velocity: float = setting(
         0.1, exclusive_minimum=0.0, maximum=5.0,
         doc="the push world: standard deviation (rad/s) of its joints' start velocities")
+    late_target_share: float = setting(
+        0.02, exclusive_minimum=0.0, maximum=0.5,
+        doc="the late_targets world: the share of steps, drawn from the run's seed, that act "
+            "on the previous step's targets (the realtime mode measured 0.6 %: docs/physics.md)")
 
     def validate(self, source: str, prefix: str) -> None:
         for index, name in enumerate(self.names):

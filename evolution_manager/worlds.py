@@ -11,7 +11,10 @@ Each world is the run's configuration with one change:
 - ``physics_2x``: twice the physics rate (the time-step convergence check).
 - ``friction_low`` / ``friction_high``: ground friction 10 % lower / higher.
 - ``latency``: every target acts one control step later (``sim.action_delay_steps``
-  + 1), as in the realtime mode.
+  + 1): a constant step of latency, harsher than the realtime mode.
+- ``late_targets``: a share ``worlds.late_target_share`` of the steps, drawn from the
+  run's seed, act on the previous step's targets (``sim.late_target_share``): the
+  realtime mode's late answers, which ``deploy --realtime`` counts.
 - ``push``: every episode starts with random joint velocities of standard
   deviation ``worlds.push_velocity`` rad/s, drawn from the run's seed: the same
   push for every genome and generation.
@@ -44,6 +47,8 @@ def world_config(config: RunConfig, name: str) -> RunConfig:
         "friction_low": {"sim.ground_friction": (1.0 - FRICTION_CHANGE) * sim.ground_friction},
         "friction_high": {"sim.ground_friction": (1.0 + FRICTION_CHANGE) * sim.ground_friction},
         "latency": {"sim.action_delay_steps": sim.action_delay_steps + 1},
+        "late_targets": {"sim.late_target_share": config.worlds.late_target_share,
+                         "sim.late_target_seed": config.seed},
         "push": {"episode.start_velocity_noise": config.worlds.push_velocity,
                  "episode.start_noise_seed": config.seed},
     }

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -233,6 +234,25 @@ def test_make_deploy_replays_the_shipped_champion_identically(tmp_path):
                           env=env, cwd=ROOT, capture_output=True, text=True, timeout=1200)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "(identical)" in done.stdout, done.stdout
+
+
+def test_deploy_realtime_walks_the_champion_in_the_sims_realtime_mode():
+    """`deploy --realtime`: the sim's wall-clock mode (walk.launch.py mode:=realtime)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(17)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    steps = 120   # 2 s of sim time, in 2 s of wall time
+    done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--realtime",
+                           "--max-steps", str(steps), "--no-render", "--no-validate"],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "through the graph in realtime mode" in done.stdout, done.stdout
+    late = re.search(r"realtime: (\d+) of (\d+) steps took late targets", done.stdout)
+    assert late and 0 < int(late[2]) <= steps and int(late[1]) <= int(late[2]), done.stdout
+    assert "(identical)" not in done.stdout   # a realtime walk is no replay
+    refused = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--realtime",
+                              "--bag", "somewhere"], env=env, cwd=ROOT, capture_output=True,
+                             text=True, timeout=120)
+    assert refused.returncode == 2 and "--bag records a lockstep episode" in refused.stderr
 
 
 def test_ctrl_c_stops_the_in_process_backend_at_once(tmp_path):

@@ -265,11 +265,19 @@ def test_realtime_mode_runs_a_brain_at_the_control_rate(graph, reference, tmp_pa
             ("foot_contacts", "target_angles", "clock")), timeout=30)
         reset.call_async(reset_type.Request())
         spin_until(graph, lambda: seen["episode"], timeout=30)
+        clock = list(seen["clock"])   # of the first episode (sim time starts again at a reset)
+        # Without a brain every step acts on old targets (here the standing pose): late.
+        pair.processes[1].kill()
+        pair.processes[1].wait()
+        reset.call_async(reset_type.Request())
+        spin_until(graph, lambda: len(seen["episode"]) > 1, timeout=30)
     finally:
         pair.stop()
-    summary = ros_contract.parse_episode_status(seen["episode"][0][1])
+    summary, alone = (ros_contract.parse_episode_status(m) for _, m in seen["episode"][:2])
     from biped_sim.episode import TERMINATION_REASONS
     assert summary["reason"] in TERMINATION_REASONS and 0 < summary["steps"] <= 90
+    assert 0 <= summary["late_targets"] < summary["steps"], summary
+    assert alone["late_targets"] == alone["steps"] > 0, alone
     assert seen["targets"], "the brain never answered"
     # realtime labels, not lockstep tags: the brain answers each step with its label
     inputs = {m.layout.dim[0].label for _, m in seen["inputs"]}
@@ -282,7 +290,7 @@ def test_realtime_mode_runs_a_brain_at_the_control_rate(graph, reference, tmp_pa
     if len(stamps) > 30:  # free-running at about 60 Hz, not as fast as possible
         rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
         assert 30 < rate < 90, rate
-    sim_times = [m.clock.sec + m.clock.nanosec * 1e-9 for _, m in seen["clock"]]
+    sim_times = [m.clock.sec + m.clock.nanosec * 1e-9 for _, m in clock]
     assert sim_times == sorted(sim_times) and sim_times[-1] > 0
 
 

@@ -66,6 +66,8 @@ def test_each_world_is_the_run_with_one_change():
                 "friction_low": {("sim", "ground_friction"): 0.9 * 0.8},
                 "friction_high": {("sim", "ground_friction"): 1.1 * 0.8},
                 "latency": {("sim", "action_delay_steps"): 1},
+                "late_targets": {("sim", "late_target_share"): 0.02,
+                                 ("sim", "late_target_seed"): 7},
                 "push": {("episode", "start_velocity_noise"): 0.3,
                          ("episode", "start_noise_seed"): 7}}
     assert set(expected) == set(WORLDS)
@@ -117,6 +119,29 @@ def test_latency_applies_each_target_one_step_late():
         assert np.array_equal(a.joint_angles, b.joint_angles)
         assert np.array_equal(a.com, b.com)
     assert not np.array_equal(delayed[-1].com, run_open_loop(EpisodeRunner(), 40)[-1].com)
+
+
+def test_late_targets_hold_the_last_acting_targets_on_seeded_random_steps():
+    """A drawn step acts on what acted the step before, the same draws at every reset.
+
+    That is sim.late_target_share: the realtime mode's answer that came after the tick.
+    """
+    share, seed, steps = 0.3, 5, 40
+    late_sim = SimConfig(late_target_share=share, late_target_seed=seed)
+    with EpisodeRunner(sim=late_sim) as late, EpisodeRunner() as now:
+        first = run_open_loop(late, steps)
+        again = run_open_loop(late, steps)
+        draws = np.random.default_rng(seed).random(steps) < share
+        now.reset()
+        acting, by_hand = now.standing_pose, []
+        for k in range(len(first)):
+            acting = acting if draws[k] else swing(k, now.standing_pose)
+            by_hand.append(now.step(acting))
+    assert 0 < draws[:len(first)].sum() < len(first) > 20
+    for a, b, c in zip(first, again, by_hand):
+        assert np.array_equal(a.joint_angles, b.joint_angles)
+        assert np.array_equal(a.joint_angles, c.joint_angles) and np.array_equal(a.com, c.com)
+    assert not np.array_equal(first[-1].com, run_open_loop(EpisodeRunner(), steps)[-1].com)
 
 
 def test_the_push_is_seeded_the_same_at_every_reset_and_off_by_default():

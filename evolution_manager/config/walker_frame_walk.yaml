@@ -1,7 +1,7 @@
 # Experiment 3 in the stance/swing frame, stage 4: from a stage-3 population (gaits that
 # last the full episode in four worlds but jog: 10.75 % of the time in flight, duty
 # factor 0.48, and one control step of target latency ends them after 26 s), score in a
-# fifth world, the realtime mode's one step of latency, and multiply the score by
+# fifth world, a constant step of target latency, and multiply the score by
 # (1 - 4 x flight share), so a gait with 10 % flight keeps 60 % and a walk (under 2 %)
 # keeps over 92 %.  Still the full episode: a 40 s version of this stage bred in three
 # generations a gait that lasts 40 s in all five worlds but only 40-69 s of the 166.7 s
