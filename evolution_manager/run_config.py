@@ -58,7 +58,7 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
                   "sim.late_target_seed": 0, "episode.start_velocity_noise": 0.0,
                   "episode.start_noise_seed": 0, "fitness.energy_weight": 0.0,
                   "worlds.names": [], "worlds.combine": "worst", "worlds.push_velocity": 0.1,
-                  "worlds.late_target_share": 0.02,
+                  "worlds.late_target_share": 0.03,
                   "fitness.behaviour_seconds": 30, "neat.selection": "fitness",
                   "neat.novelty_neighbours": 15, "neat.novelty_weight": 0.5,
                   "neat.novelty_archive_threshold": 1.0, "neat.novelty_archive_raise_above": 4,
@@ -222,7 +222,7 @@ class WorldsConfig:
         0.1, exclusive_minimum=0.0, maximum=5.0,
         doc="the push world: standard deviation (rad/s) of its joints' start velocities")
     late_target_share: float = setting(
-        0.02, exclusive_minimum=0.0, maximum=0.5,
+        0.03, exclusive_minimum=0.0, maximum=0.5,
         doc="the late_targets world: the share of steps, drawn from the run's seed, that act "
             "on the previous step's targets (the realtime mode measured 0.6 %: docs/physics.md)")
 

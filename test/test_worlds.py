@@ -66,7 +66,7 @@ def test_each_world_is_the_run_with_one_change():
                 "friction_low": {("sim", "ground_friction"): 0.9 * 0.8},
                 "friction_high": {("sim", "ground_friction"): 1.1 * 0.8},
                 "latency": {("sim", "action_delay_steps"): 1},
-                "late_targets": {("sim", "late_target_share"): 0.02,
+                "late_targets": {("sim", "late_target_share"): 0.03,
                                  ("sim", "late_target_seed"): 7},
                 "push": {("episode", "start_velocity_noise"): 0.3,
                          ("episode", "start_noise_seed"): 7}}
