@@ -4,7 +4,8 @@ Starts the sim and a brain running the genome in one namespace.  The sim gets
 the settings the genome was evolved under (its metadata.sim_settings: physics,
 episode rules, extra sensor inputs), so the brain sees the inputs it expects.
 mode:=realtime (the default here) lets you watch at the control rate with
-`ros2 topic echo /biped/feet_x` (a new episode starts as soon as one ends);
+`ros2 topic echo /biped/feet_x` (a new episode starts as soon as one ends; each
+summary's late_targets counts the steps that acted before the brain's answer came);
 mode:=lockstep replays the evolution's distance exactly: the sim runs one
 episode at start-up (its `autostart` parameter) and each
 `ros2 service call /biped/reset std_srvs/srv/Trigger` runs another
