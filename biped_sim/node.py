@@ -72,13 +72,12 @@ from msg_config import auth
 from msg_config import ros as ros_contract
 from msg_config.config import ConfigError
 from msg_config.interface import (JOINT_NAMES, LOCKSTEP_TAG_PREFIX, NUM_JOINTS,
-                                  REALTIME_TAG_PREFIX)
+                                  REALTIME_TAG_PREFIX, SUMMARY_REJECT_COUNTS)
 
 SECTIONS = (("sim", SimConfig), ("episode", EpisodeConfig), ("inputs", InputsConfig))
 SECTION_PREFIXES = frozenset(prefix for prefix, _cls in SECTIONS)
-# Counted per episode, in its summary: wrong or no tag (stale, duplicate, stray), right
-# tag but no or a wrong MAC (with a secret), right tag and MAC but not 11 finite values.
-REJECT_REASONS = ("dropped_messages", "rejected_mac", "malformed_messages")
+# Counted per episode, in its summary (msg_config.interface says what each means).
+REJECT_REASONS = SUMMARY_REJECT_COUNTS
 # A lockstep step that waits this many re-send periods is logged (once per step).
 RESENDS_BEFORE_WARNING = 10
 

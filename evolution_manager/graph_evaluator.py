@@ -47,12 +47,13 @@ from neat_brain.evaluators import EvalResult
 from evolution_manager.workers import WorkerPair
 from msg_config import auth
 from msg_config import ros as ros_contract
+from msg_config.interface import SUMMARY_REJECT_COUNTS
 
 
 MAX_FAILURES_IN_A_ROW = 5
 AUTOMATIC_EPISODE_TIMEOUT_S = 30.0   # graph.episode_timeout_s 0: no progress for 30 s
 # Per-episode counts the sim puts in its summary; they go into EvalResult.info too.
-EPISODE_COUNTS = ("dropped_messages", "rejected_mac", "malformed_messages")
+EPISODE_COUNTS = SUMMARY_REJECT_COUNTS
 
 
 class WorkerFailure(RuntimeError):

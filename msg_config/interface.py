@@ -141,6 +141,10 @@ EXECUTORS = ("events", "single_threaded")
 
 LOCKSTEP_TAG_PREFIX = "lockstep:"
 REALTIME_TAG_PREFIX = "realtime:"
+# The target messages a sim did not take, counted per episode in its summary (biped/episode):
+# wrong or no tag (stale, duplicate, stray), right tag but no or a wrong MAC (with a
+# secret), right tag and MAC but not 11 finite values.  A realtime sim adds late_targets.
+SUMMARY_REJECT_COUNTS = ("dropped_messages", "rejected_mac", "malformed_messages")
 
 
 def make_tag(episode_id: str, step: int, prefix: str = LOCKSTEP_TAG_PREFIX) -> str:
