@@ -76,8 +76,6 @@ from msg_config.interface import (JOINT_NAMES, LOCKSTEP_TAG_PREFIX, NUM_JOINTS,
 
 SECTIONS = (("sim", SimConfig), ("episode", EpisodeConfig), ("inputs", InputsConfig))
 SECTION_PREFIXES = frozenset(prefix for prefix, _cls in SECTIONS)
-# Counted per episode, in its summary (msg_config.interface says what each means).
-REJECT_REASONS = SUMMARY_REJECT_COUNTS
 # A lockstep step that waits this many re-send periods is logged (once per step).
 RESENDS_BEFORE_WARNING = 10
 
@@ -343,7 +341,7 @@ class SimNode(Node):
         self.pending_obs = None
         self._publish_telemetry(obs)
         summary = {"episode_id": self.episode_id, **self.runner.result().to_dict(),
-                   **{reason: self.rejects[reason] for reason in REJECT_REASONS}}
+                   **{reason: self.rejects[reason] for reason in SUMMARY_REJECT_COUNTS}}
         if self.mode == "realtime":
             summary["late_targets"] = self.late_targets
         self.pub_episode.publish(ros_contract.episode_status(summary, self.guard.secret))
@@ -353,7 +351,8 @@ class SimNode(Node):
         self.get_logger().info(
             f"episode {self.episode_id} ended by {summary['reason']} after {summary['steps']} "
             f"steps: fitness {summary['fitness']:.4f} m"
-            + (f"; {self.late_targets} steps took late targets" if self.mode == "realtime" else "")
+            + (f"; {summary['late_targets']} steps took late targets"
+               if "late_targets" in summary else "")
             + ("" if self.auto_reset else "; call biped/reset for another"))
         if self.auto_reset:
             self.start_episode("by auto_reset")

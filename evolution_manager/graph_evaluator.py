@@ -52,8 +52,6 @@ from msg_config.interface import SUMMARY_REJECT_COUNTS
 
 MAX_FAILURES_IN_A_ROW = 5
 AUTOMATIC_EPISODE_TIMEOUT_S = 30.0   # graph.episode_timeout_s 0: no progress for 30 s
-# Per-episode counts the sim puts in its summary; they go into EvalResult.info too.
-EPISODE_COUNTS = SUMMARY_REJECT_COUNTS
 
 
 class WorkerFailure(RuntimeError):
@@ -201,7 +199,7 @@ class GraphEvaluator:
             for worker in self.workers:
                 self._poll(worker, payloads, attempts)
             self.executor.spin_once(timeout_sec=0.005)
-        keys = set(EPISODE_COUNTS) | set(self.counts)
+        keys = set(SUMMARY_REJECT_COUNTS) | set(self.counts)
         self.last_counts = {k: self.counts[k] - before[k] for k in sorted(keys)}
         return results  # type: ignore[return-value]
 
@@ -426,8 +424,8 @@ class GraphEvaluator:
     def _complete(self, worker: _Worker, summary: dict) -> None:
         info = {k: v for k, v in summary.items() if k != "episode_id"}
         # Summed per generation into the stats row's "counters" (Population.stats_row).
-        info["counters"] = {key: int(summary.get(key, 0)) for key in EPISODE_COUNTS}
-        for key in EPISODE_COUNTS:
+        info["counters"] = {key: int(summary.get(key, 0)) for key in SUMMARY_REJECT_COUNTS}
+        for key in SUMMARY_REJECT_COUNTS:
             self.counts[key] += int(summary.get(key, 0))
         self._finish(worker, result_from_summary(summary, self.config, info))
 
