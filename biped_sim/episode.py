@@ -15,6 +15,8 @@ step's targets (the realtime mode's late answers), and
 ``episode.start_velocity_noise`` starts every episode with a small seeded push of
 the joints.  Every result also reports the muscles' positive mechanical work (J,
 summed over every physics substep) and the body weight, for the cost of transport,
+how many substeps touched the ground and how many of those sank deeper than
+``skeleton.DEEP_CONTACT_M`` (hard landings: the validity report's penetration limit),
 and a behaviour record for novelty search: once a second the centre of mass
 relative to the start and each foot's share of that second on the ground
 (``BEHAVIOUR_FRAME``).
@@ -75,6 +77,8 @@ class EpisodeResult:
     positive_work: float = 0.0      # J: the muscles' positive mechanical work, every substep
     body_weight: float = 0.0        # N: m g (cost of transport = positive_work / (m g d))
     flight_steps: int = 0           # control steps with both foot flags -1 (neither foot down)
+    touching_substeps: int = 0      # physics substeps with a body in the ground
+    deep_contact_substeps: int = 0  # ... deeper than skeleton.DEEP_CONTACT_M (5 mm)
     # One frame (BEHAVIOUR_FRAME) per second, flat, the last frame over the last part second:
     # the centre of mass's x and z relative to the start (m), and each foot's share of the
     # frame's steps on the ground.
@@ -234,6 +238,8 @@ class EpisodeRunner:
             mean_step_length=self._gait.mean_length(),
             positive_work=float(self.skeleton.positive_work),
             body_weight=self.skeleton.total_mass * GRAVITY, flight_steps=self._flight_steps,
+            touching_substeps=self.skeleton.touching_substeps,
+            deep_contact_substeps=self.skeleton.deep_substeps,
             behaviour=tuple(self._frames))
 
     def close(self) -> None:

@@ -36,6 +36,11 @@ ROOT_JOINTS = ("root_x", "root_z", "root_pitch")
 TICKS = 15
 TICK_SPACING = 0.5
 GRAVITY = 9.81
+# A contact deeper than this into the ground is a deep one.  The physical-validity
+# report fails a gait whose 99th percentile is deeper (evolution_manager.validate:
+# "ground penetration"), and ``fitness.penetration_weight`` scores the share of deep
+# contacts, so both use this one limit.
+DEEP_CONTACT_M = 0.005
 
 # Collision filter bits.
 GROUND_BIT = 1
@@ -152,6 +157,16 @@ def positive_power(torques: list[float], velocities) -> float:
     return total
 
 
+def deepest_penetration(points) -> float | None:
+    """How deep (m, >= 0) the deepest of ``points`` is in the ground; None if none touches.
+
+    A point touches when its distance (PyBullet's field 8) is at most 0; the
+    points within the contact margin above the ground do not.
+    """
+    nearest = min([pt[8] for pt in points], default=1.0)
+    return -nearest if nearest <= 0.0 else None
+
+
 def _add_normal_forces(load: dict[int, float], points) -> None:
     """Add each contact point's normal force (PyBullet's field 9, N) to its link's total."""
     for pt in points:
@@ -188,7 +203,7 @@ class Skeleton:
         self.start_root = np.array([0.0, self.standing_root_height(), 0.0])
         self._put_in_standing_pose()
         self._state = p.saveState(physicsClientId=cid)
-        self.positive_work = 0.0   # J: the muscles' positive work since the last restore
+        self._clear_counters()
         self._read_all()
 
     # ---------------------------------------------------------------- building
@@ -319,8 +334,14 @@ class Skeleton:
         p.restoreState(self._state, physicsClientId=cid)
         p.performCollisionDetection(physicsClientId=cid)
         self._touched_earlier, self._load_earlier = set(), {}
-        self.positive_work = 0.0
+        self._clear_counters()
         self._read_all()
+
+    def _clear_counters(self) -> None:
+        self.positive_work = 0.0      # J: the muscles' positive work since the last restore
+        self.touching_substeps = 0    # substeps with a body in the ground since then
+        self.deep_substeps = 0        # ... whose deepest contact was deeper than DEEP_CONTACT_M
+        self._points_now = None       # the last substep's ground contacts, read in step()
 
     def push(self, joint_velocities) -> None:
         """Give the 11 muscle joints these velocities (rad/s), keeping every angle."""
@@ -333,6 +354,7 @@ class Skeleton:
         """Re-read the joint states after changing them from outside (resetJointState)."""
         p.performCollisionDetection(physicsClientId=self.client)
         self._touched_earlier, self._load_earlier = set(), {}
+        self._points_now = None
         self._read_all()
 
     def _read_all(self) -> None:
@@ -368,18 +390,26 @@ class Skeleton:
             p.stepSimulation(physicsClientId=cid)
             if observer is not None:
                 observer(self, forces)
+            points = self.ground_contact_points()
+            self._count_contact(points)
             if every_substep and k + 1 < self.substeps:
-                points = self.ground_contact_points()
                 touched |= {pt[3] for pt in points}
                 if sense_load:
                     _add_normal_forces(load, points)
         self._touched_earlier, self._load_earlier = touched, load
+        self._points_now = points
         self._read_all()
         self.positive_work += (work + positive_power(forces, self.qd.tolist())) * self.dt
 
     def ground_contact_points(self) -> list[tuple]:
         """Return the skeleton's contact points with the ground now (PyBullet's tuples)."""
         return p.getContactPoints(self.robot, self.plane, physicsClientId=self.client)
+
+    def _count_contact(self, points) -> None:
+        deepest = deepest_penetration(points)
+        if deepest is not None:
+            self.touching_substeps += 1
+            self.deep_substeps += deepest > DEEP_CONTACT_M
 
     def joint_states_now(self) -> tuple[np.ndarray, np.ndarray]:
         """(positions, velocities) of the 3 root and 11 muscle joints, read now."""
@@ -399,7 +429,7 @@ class Skeleton:
         substeps, a force sensor that integrates over the control period (a rigid
         contact's force comes in impulses that one substep can miss).
         """
-        points = self.ground_contact_points()
+        points = self._points_now if self._points_now is not None else self.ground_contact_points()
         touching = {pt[3] for pt in points} | self._touched_earlier
         if not with_loads:
             return touching, None

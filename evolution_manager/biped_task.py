@@ -78,7 +78,10 @@ def gait_fitness(summary: dict, config) -> float:
     w * positive_work / (m g) is taken off (a gait of cost of transport c over
     distance d loses w c d).  With a flight weight v the score is multiplied by
     max(0, 1 - v * flight_steps / steps): a walk keeps it all, a gait with flight
-    phases loses in proportion to them.
+    phases loses in proportion to them.  With a penetration weight u it is also
+    multiplied by max(0, 1 - u * deep_contact_substeps / touching_substeps): the
+    share of the substeps on the ground that sank deeper than the validity report's
+    limit (hard landings the report fails at 1 %).
     """
     fit = config.fitness
     distance = max(float(summary["distance"]), 0.0)
@@ -95,6 +98,9 @@ def gait_fitness(summary: dict, config) -> float:
     if fit.flight_weight > 0.0:
         share = int(summary["flight_steps"]) / max(int(summary["steps"]), 1)
         score *= max(0.0, 1.0 - fit.flight_weight * share)
+    if fit.penetration_weight > 0.0:
+        share = int(summary["deep_contact_substeps"]) / max(int(summary["touching_substeps"]), 1)
+        score *= max(0.0, 1.0 - fit.penetration_weight * share)
     return max(score, config.episode.fitness_eps)
 
 

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_sim.skeleton import GRAVITY
+from biped_sim.skeleton import DEEP_CONTACT_M, GRAVITY, deepest_penetration
 from evolution_manager.biped_task import (carries_settings, controller_for, make_runner,
                                           recorded_settings)
 from evolution_manager.run_config import (RunConfig, merge_mappings, override, preset_path,
@@ -45,7 +45,8 @@ class Thresholds:
     variant_tolerance: float = 0.10     # distance and steps within 10 % of the default run
     min_distance_scale: float = 1.0     # m: shorter distances count as 1 m (and have no COT)
     support_tolerance: float = 0.02     # |vertical impulse not from the ground| / (m g T)
-    penetration_p99_mm: float = 5.0     # 99th percentile of the deepest contact per substep
+    # 99th percentile of the deepest contact per substep on the ground (fitness too: one limit)
+    penetration_p99_mm: float = DEEP_CONTACT_M * 1000.0
     clamp_share: float = 0.0            # substeps with a joint at Bullet's velocity clamp
     high_frequency_hz: float = 30.0     # joint power above this is chatter, not gait
     high_frequency_share: float = 0.10  # share of joint-power variance above it
@@ -65,15 +66,16 @@ class SubstepRecorder:
 
     def __call__(self, skeleton, torque) -> None:
         """Record ground forces, penetration, joint power and engine limits of one substep."""
-        total, deepest, touching, load = 0.0, 0.0, False, [0.0, 0.0]
-        for point in skeleton.ground_contact_points():
+        total, load = 0.0, [0.0, 0.0]
+        points = skeleton.ground_contact_points()
+        for point in points:
             force = point[9] * abs(point[7][2])   # normal force, vertical part
             total += force
             if point[3] in self.feet:
                 load[self.feet.index(point[3])] += force
-            if point[8] <= 0.0:
-                touching = True
-                deepest = max(deepest, -point[8])
+        deepest = deepest_penetration(points)
+        touching = deepest is not None
+        deepest = deepest or 0.0
         _, qd = skeleton.joint_states_now()
         tau = np.asarray(torque, dtype=float)
         self.force.append(total)

@@ -221,6 +221,51 @@ def test_the_flight_term_scales_the_gait_score_by_the_flight_share():
     assert score_summary(always, airborne) == gait.episode.fitness_eps
 
 
+# ------------------------------------------------------- penetration term
+
+SEED1_WALK = ROOT / "results" / "probes" / "walker_frame_long_seed1" / "champions" / \
+    "gen-0003.json"
+
+
+def test_deep_contacts_are_counted_as_the_validity_report_measures_them():
+    # seed 1's walk fails the report on penetration (p99 5.8 mm): hard landings
+    genome = load_genome(SEED1_WALK)
+    config = override(genome_settings(genome), **{"episode.max_steps": 300})
+    runner, brain = make_runner(config), controller_for(genome, config)
+    try:
+        recorder = SubstepRecorder(runner.skeleton)
+        runner.substep_observer = recorder
+        obs = runner.reset()
+        brain.reset()
+        while not runner.done:
+            obs = runner.step(brain(obs))
+        result = runner.result()
+    finally:
+        runner.close()
+    touching = np.asarray(recorder.touching)
+    depth = np.asarray(recorder.penetration)[touching]
+    assert result.steps == 300 and len(touching) == 300 * config.sim.substeps
+    assert result.touching_substeps == int(touching.sum()) > 0
+    assert result.deep_contact_substeps == int((depth > 0.005).sum()) > 0
+    assert result.to_dict()["deep_contact_substeps"] == result.deep_contact_substeps
+
+
+def test_the_penetration_term_scales_the_gait_score_by_the_deep_share():
+    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
+               "flight_steps": 0, "touching_substeps": 9000, "deep_contact_substeps": 450}
+    gait = override(RunConfig(), **{"fitness.mode": "gait"})
+    hard = override(gait, **{"fitness.penetration_weight": 10.0})   # 5 % deep: half
+    assert score_summary(summary, hard) == pytest.approx(0.5 * score_summary(summary, gait))
+    soft = dict(summary, deep_contact_substeps=0)
+    assert score_summary(soft, hard) == score_summary(soft, gait)
+    airborne = dict(summary, touching_substeps=0, deep_contact_substeps=0)
+    assert score_summary(airborne, hard) == score_summary(airborne, gait)
+    paper = override(RunConfig(), **{"fitness.penetration_weight": 10.0})
+    assert score_summary(summary, paper) == 3.2   # the paper's fitness has no such term
+    sunk = dict(summary, deep_contact_substeps=9000)
+    assert score_summary(sunk, hard) == gait.episode.fitness_eps
+
+
 # ----------------------------------------------- the closed-loop time-step check
 
 def test_a_controller_evolved_in_two_worlds_moves_the_same_at_twice_the_physics_rate():
