@@ -190,21 +190,34 @@ FIRST_V2_WALKER = ROOT / "results" / "probes" / "walker_frame_seed2" / "champion
     "gen-0029.json"
 
 
-def test_flight_steps_count_the_control_steps_with_both_flags_off():
-    # the first v2 walker has a short flight in most of its strides
-    genome = load_genome(FIRST_V2_WALKER)
-    config = override(genome_settings(genome), **{"episode.max_steps": 300})
+def run_capped(path: Path, steps: int, on_step=None):
+    """Run a committed champion for ``steps`` control steps with the report's recorder on.
+
+    Returns (result, recorder, config); ``on_step(obs)`` sees every observation.
+    """
+    genome = load_genome(path)
+    config = override(genome_settings(genome), **{"episode.max_steps": steps})
     runner, brain = make_runner(config), controller_for(genome, config)
     try:
-        obs, both_off = runner.reset(), 0
+        recorder = SubstepRecorder(runner.skeleton)
+        runner.substep_observer = recorder
+        obs = runner.reset()
         brain.reset()
         while not runner.done:
             obs = runner.step(brain(obs))
-            both_off += int(obs.flags[0] < 0 and obs.flags[1] < 0)
-        result = runner.result()
+            if on_step is not None:
+                on_step(obs)
+        return runner.result(), recorder, config
     finally:
         runner.close()
-    assert result.steps == 300 and result.flight_steps == both_off > 0
+
+
+def test_flight_steps_count_the_control_steps_with_both_flags_off():
+    # the first v2 walker has a short flight in most of its strides
+    both_off = []
+    result, _, _ = run_capped(FIRST_V2_WALKER, 300,
+                              lambda obs: both_off.append(bool((obs.flags < 0).all())))
+    assert result.steps == 300 and result.flight_steps == sum(both_off) > 0
 
 
 def test_the_flight_term_scales_the_gait_score_by_the_flight_share():
@@ -229,19 +242,7 @@ SEED1_WALK = ROOT / "results" / "probes" / "walker_frame_long_seed1" / "champion
 
 def test_deep_contacts_are_counted_as_the_validity_report_measures_them():
     # seed 1's walk fails the report on penetration (p99 5.8 mm): hard landings
-    genome = load_genome(SEED1_WALK)
-    config = override(genome_settings(genome), **{"episode.max_steps": 300})
-    runner, brain = make_runner(config), controller_for(genome, config)
-    try:
-        recorder = SubstepRecorder(runner.skeleton)
-        runner.substep_observer = recorder
-        obs = runner.reset()
-        brain.reset()
-        while not runner.done:
-            obs = runner.step(brain(obs))
-        result = runner.result()
-    finally:
-        runner.close()
+    result, recorder, config = run_capped(SEED1_WALK, 300)
     touching = np.asarray(recorder.touching)
     depth = np.asarray(recorder.penetration)[touching]
     assert result.steps == 300 and len(touching) == 300 * config.sim.substeps
