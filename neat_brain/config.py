@@ -62,6 +62,12 @@ class NeatConfig:
     allow_recurrent: bool = setting(
         True, doc="add-connection may close cycles and self-loops (needed for the "
                   "recurrent biped brain; false keeps nets feed-forward)")
+    recurrent_link_share: Optional[float] = setting(
+        None, **_PROB,
+        doc="null: add-connection tries any pair (recurrent or not, as allow_recurrent "
+            "says); a share p (NEAT C++ recur_only_prob, 0.2 in its pole2 runs): with "
+            "chance p it tries only recurrent links, half of its tries self-loops, else "
+            "only feed-forward ones")
     add_connection_attempts: int = setting(
         20, minimum=1, doc="candidate links tried before add-connection gives up")
     toggle_enable_rate: float = setting(

@@ -60,17 +60,38 @@ def mutate_add_connection(genome: Genome, config: NeatConfig, rng: random.Random
     targets = [n for n in sources if genome.nodes[n].type in ("hidden", "output")]
     links = [(g.in_node, g.out_node) for g in genome.connections.values()]
     existing = set(links)
+    recurrent_only = _recurrent_only(config, rng)
     for _ in range(config.add_connection_attempts):
-        in_node, out_node = rng.choice(sources), rng.choice(targets)
+        if recurrent_only and rng.random() < 0.5:
+            in_node = out_node = rng.choice(targets)      # a self-loop
+        else:
+            in_node, out_node = rng.choice(sources), rng.choice(targets)
         if (in_node, out_node) in existing:
             continue
-        if not config.allow_recurrent and creates_cycle(links, in_node, out_node):
+        if recurrent_only is None:
+            if not config.allow_recurrent and creates_cycle(links, in_node, out_node):
+                continue
+        elif creates_cycle(links, in_node, out_node) != recurrent_only:
             continue
         innovation = tracker.link_innovation(in_node, out_node)
         genome.add_connection(ConnectionGene(innovation, in_node, out_node,
                                              new_weight(config, rng)))
         return True
     return False
+
+
+def _recurrent_only(config: NeatConfig, rng: random.Random) -> bool | None:
+    """Which links this add-connection may make: None any, True recurrent, False forward.
+
+    NEAT C++ (``recur_only_prob``) decides once per mutation and then tries only
+    links of that kind, so the share of recurrent additions is set, not left to
+    how many node pairs close a cycle.
+    """
+    if config.recurrent_link_share is None:
+        return None
+    if not config.allow_recurrent:
+        return False
+    return rng.random() < config.recurrent_link_share
 
 
 def mutate_add_node(genome: Genome, rng: random.Random, tracker: InnovationTracker) -> bool:

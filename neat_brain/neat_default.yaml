@@ -44,6 +44,8 @@ add_node_rate: 0.03
 add_connection_rate: 0.05
 # add-connection may close cycles and self-loops (needed for the recurrent biped brain; false keeps nets feed-forward)
 allow_recurrent: true
+# null: add-connection tries any pair (recurrent or not, as allow_recurrent says); a share p (NEAT C++ recur_only_prob, 0.2 in its pole2 runs): with chance p it tries only recurrent links, half of its tries self-loops, else only feed-forward ones
+recurrent_link_share: null
 # candidate links tried before add-connection gives up
 add_connection_attempts: 20
 # chance to flip one connection's enabled flag (not in the paper; 0 keeps its behaviour)

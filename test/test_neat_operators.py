@@ -151,6 +151,36 @@ def test_add_connection_respects_allow_recurrent():
     assert all(b not in (0, 1, 2, 3) for _, b in links)      # nothing feeds inputs/bias
 
 
+def added_link_kinds(config: NeatConfig, seeds=range(200)) -> list[bool | None]:
+    """Per seed, whether one add-connection on a small net made a recurrent link (None: none)."""
+    kinds = []
+    for seed in seeds:
+        g = make(1, [(0, 0, 4, 1.0), (1, 0, 5, 1.0), (2, 5, 4, 1.0)], hidden=[5])
+        before = set(g.connections)
+        mutate_add_connection(g, config, random.Random(seed), InnovationTracker(20, 10))
+        new = [g.connections[i] for i in set(g.connections) - before]
+        links = [(c.in_node, c.out_node) for c in g.connections.values()
+                 if c.innovation in before]
+        kinds.append(creates_cycle(links, new[0].in_node, new[0].out_node) if new else None)
+    return kinds
+
+
+def test_recurrent_link_share_sets_the_share_of_recurrent_additions():
+    # NEAT C++'s recur_only_prob: decided once per mutation, then only links of that kind
+    assert set(added_link_kinds(CONFIG.replace(recurrent_link_share=0.0))) == {False}
+    assert set(added_link_kinds(CONFIG.replace(recurrent_link_share=1.0))) == {True}
+    kinds = added_link_kinds(CONFIG.replace(recurrent_link_share=0.2))
+    assert 0.1 < kinds.count(True) / len(kinds) < 0.3 and None not in kinds
+    loops = CONFIG.replace(recurrent_link_share=1.0)
+    g = make(1, [(0, 0, 4, 1.0)], hidden=[5])
+    mutate_add_connection(g, loops, random.Random(3), InnovationTracker(20, 10))
+    assert len(g.connections) == 2
+    free = added_link_kinds(CONFIG)                # null: any pair, this engine's rule
+    assert True in free and False in free
+    forward = CONFIG.replace(allow_recurrent=False, recurrent_link_share=1.0)
+    assert set(added_link_kinds(forward)) == {False}   # allow_recurrent: false still rules
+
+
 def test_weight_mutation_perturbs_or_replaces_and_clamps():
     g = make(1, [(i, 0, 4, 100.0 if i == 0 else 0.0) for i in range(1)])
     mutate_weights(g, CONFIG, random.Random(0))
