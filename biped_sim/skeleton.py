@@ -188,6 +188,7 @@ class Skeleton:
         self.substeps = self.sim.substeps
         self._touched_earlier: set[int] = set()   # contacts of the last step's earlier substeps
         self._load_earlier: dict[int, float] = {}  # their summed normal forces (foot_sensing load)
+        self._points_now = None   # the last substep's ground contacts, read in step()
         self.client = p.connect(p.DIRECT)
         cid = self.client
         # Must come first: bit-identical saveState/restoreState replays.
@@ -333,7 +334,7 @@ class Skeleton:
         p.performCollisionDetection(physicsClientId=cid)
         p.restoreState(self._state, physicsClientId=cid)
         p.performCollisionDetection(physicsClientId=cid)
-        self._touched_earlier, self._load_earlier = set(), {}
+        self._touched_earlier, self._load_earlier, self._points_now = set(), {}, None
         self._clear_counters()
         self._read_all()
 
@@ -341,7 +342,6 @@ class Skeleton:
         self.positive_work = 0.0      # J: the muscles' positive work since the last restore
         self.touching_substeps = 0    # substeps with a body in the ground since then
         self.deep_substeps = 0        # ... whose deepest contact was deeper than DEEP_CONTACT_M
-        self._points_now = None       # the last substep's ground contacts, read in step()
 
     def push(self, joint_velocities) -> None:
         """Give the 11 muscle joints these velocities (rad/s), keeping every angle."""
@@ -353,8 +353,7 @@ class Skeleton:
     def refresh(self) -> None:
         """Re-read the joint states after changing them from outside (resetJointState)."""
         p.performCollisionDetection(physicsClientId=self.client)
-        self._touched_earlier, self._load_earlier = set(), {}
-        self._points_now = None
+        self._touched_earlier, self._load_earlier, self._points_now = set(), {}, None
         self._read_all()
 
     def _read_all(self) -> None:

@@ -68,10 +68,8 @@ def mutate_add_connection(genome: Genome, config: NeatConfig, rng: random.Random
             in_node, out_node = rng.choice(sources), rng.choice(targets)
         if (in_node, out_node) in existing:
             continue
-        if recurrent_only is None:
-            if not config.allow_recurrent and creates_cycle(links, in_node, out_node):
-                continue
-        elif creates_cycle(links, in_node, out_node) != recurrent_only:
+        if recurrent_only is not None and \
+                creates_cycle(links, in_node, out_node) != recurrent_only:
             continue
         innovation = tracker.link_innovation(in_node, out_node)
         genome.add_connection(ConnectionGene(innovation, in_node, out_node,
@@ -83,14 +81,15 @@ def mutate_add_connection(genome: Genome, config: NeatConfig, rng: random.Random
 def _recurrent_only(config: NeatConfig, rng: random.Random) -> bool | None:
     """Which links this add-connection may make: None any, True recurrent, False forward.
 
-    NEAT C++ (``recur_only_prob``) decides once per mutation and then tries only
-    links of that kind, so the share of recurrent additions is set, not left to
-    how many node pairs close a cycle.
+    Without allow_recurrent only forward ones.  With ``recurrent_link_share`` the
+    kind is drawn once per mutation, as NEAT C++ (``recur_only_prob``) does, so the
+    share of recurrent additions is set, not left to how many node pairs close a
+    cycle; without it nothing is drawn (the old rule and its random draws).
     """
-    if config.recurrent_link_share is None:
-        return None
     if not config.allow_recurrent:
         return False
+    if config.recurrent_link_share is None:
+        return None
     return rng.random() < config.recurrent_link_share
 
 
