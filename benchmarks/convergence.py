@@ -43,7 +43,7 @@ from biped_sim.model import DEFAULT_MODEL_FILE  # noqa: E402
 from biped_sim.render import make_controller  # noqa: E402
 from biped_sim.skeleton import GRAVITY  # noqa: E402
 from evolution_manager.run_config import load_run_config  # noqa: E402
-from evolution_manager.validate import SubstepRecorder, high_frequency_share  # noqa: E402
+from evolution_manager.validate import SubstepRecorder  # noqa: E402
 
 
 def model_without_servo_override() -> str:
@@ -93,7 +93,7 @@ def run(sim: SimConfig, controller: str, steps: int) -> dict:
         weight = runner.skeleton.total_mass * GRAVITY
         touching = np.asarray(recorder.touching, dtype=bool)
         depth = np.asarray(recorder.penetration)[touching] * 1000.0 if touching.any() else [0.0]
-        share, _ = high_frequency_share(np.asarray(recorder.power), recorder.dt, 30.0)
+        share = runner.result().high_frequency_share   # the skeleton's joint-power log
         return {"path": np.asarray(path), "pitch": np.asarray(pitch),
                 "force_bw": float(np.mean(recorder.force) / weight),
                 "penetration_p99_mm": float(np.percentile(depth, 99)),

@@ -17,7 +17,8 @@ the joints.  Every result also reports the muscles' positive mechanical work (J,
 summed over every physics substep) and the body weight, for the cost of transport,
 how many substeps touched the ground and how many of those sank deeper than
 ``skeleton.DEEP_CONTACT_M`` (hard landings: the validity report's penetration limit),
-and a behaviour record for novelty search: once a second the centre of mass
+the share of the joint power above 30 Hz (chatter: ``joint_power``, the report's
+measure), and a behaviour record for novelty search: once a second the centre of mass
 relative to the start and each foot's share of that second on the ground
 (``BEHAVIOUR_FRAME``).
 """
@@ -32,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biped_sim.config import EpisodeConfig, InputsConfig, SimConfig
+from biped_sim.joint_power import high_frequency_share
 from biped_sim.model import SkeletonModel
 from biped_sim.muscles import make_muscles
 from biped_sim.skeleton import GRAVITY, Skeleton
@@ -79,6 +81,8 @@ class EpisodeResult:
     flight_steps: int = 0           # control steps with both foot flags -1 (neither foot down)
     touching_substeps: int = 0      # physics substeps with a body in the ground
     deep_contact_substeps: int = 0  # ... deeper than skeleton.DEEP_CONTACT_M (5 mm)
+    # share of the joint-power variance above 30 Hz, every substep (joint_power: chatter)
+    high_frequency_share: float = 0.0
     # One frame (BEHAVIOUR_FRAME) per second, flat, the last frame over the last part second:
     # the centre of mass's x and z relative to the start (m), and each foot's share of the
     # frame's steps on the ground.
@@ -240,6 +244,8 @@ class EpisodeRunner:
             body_weight=self.skeleton.total_mass * GRAVITY, flight_steps=self._flight_steps,
             touching_substeps=self.skeleton.touching_substeps,
             deep_contact_substeps=self.skeleton.deep_substeps,
+            high_frequency_share=high_frequency_share(self.skeleton.power_log.powers(),
+                                                      self.skeleton.dt)[0],
             behaviour=tuple(self._frames))
 
     def close(self) -> None:

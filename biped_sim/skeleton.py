@@ -26,6 +26,7 @@ import numpy as np
 
 from biped_sim.bullet import pybullet as p  # without the build banner
 from biped_sim.config import SimConfig
+from biped_sim.joint_power import JointPowerLog
 from biped_sim.model import (JOINT_AXIS_SIGN, JOINT_BODIES, JOINT_KIND, SkeletonModel,
                              load_model)
 from msg_config.interface import BODY_NAMES, JOINT_NAMES
@@ -189,6 +190,7 @@ class Skeleton:
         self._touched_earlier: set[int] = set()   # contacts of the last step's earlier substeps
         self._load_earlier: dict[int, float] = {}  # their summed normal forces (foot_sensing load)
         self._points_now = None   # the last substep's ground contacts, read in step()
+        self.power_log = JointPowerLog(len(JOINT_NAMES))   # every substep's tau * qd
         self.client = p.connect(p.DIRECT)
         cid = self.client
         # Must come first: bit-identical saveState/restoreState replays.
@@ -342,6 +344,7 @@ class Skeleton:
         self.positive_work = 0.0      # J: the muscles' positive work since the last restore
         self.touching_substeps = 0    # substeps with a body in the ground since then
         self.deep_substeps = 0        # ... whose deepest contact was deeper than DEEP_CONTACT_M
+        self.power_log.clear()        # the joint powers of every substep since then
 
     def push(self, joint_velocities) -> None:
         """Give the 11 muscle joints these velocities (rad/s), keeping every angle."""
@@ -376,12 +379,14 @@ class Skeleton:
         touched: set[int] = set()
         load: dict[int, float] = {}
         work, forces = 0.0, None
+        log = self.power_log
         goal = targets.tolist()   # once per control step, not per substep
         for k in range(self.substeps):
             if k:
                 # Tuples go straight into the muscle law (no array building here).
                 q, qd, _, _ = zip(*p.getJointStates(robot, ids, physicsClientId=cid))
                 work += positive_power(forces, qd)   # the last substep's torque at its outcome
+                log.add(forces, qd)
             # A list parses faster than an ndarray in pybullet (1.5 vs 2.3 us).
             forces = muscles.compute_list(goal, q, qd)
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=forces,
@@ -398,7 +403,9 @@ class Skeleton:
         self._touched_earlier, self._load_earlier = touched, load
         self._points_now = points
         self._read_all()
-        self.positive_work += (work + positive_power(forces, self.qd.tolist())) * self.dt
+        velocities = self.qd.tolist()
+        self.positive_work += (work + positive_power(forces, velocities)) * self.dt
+        log.add(forces, velocities)
 
     def ground_contact_points(self) -> list[tuple]:
         """Return the skeleton's contact points with the ground now (PyBullet's tuples)."""

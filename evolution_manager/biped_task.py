@@ -81,7 +81,9 @@ def gait_fitness(summary: dict, config) -> float:
     phases loses in proportion to them.  With a penetration weight u it is also
     multiplied by max(0, 1 - u * deep_contact_substeps / touching_substeps): the
     share of the substeps on the ground that sank deeper than the validity report's
-    limit (hard landings the report fails at 1 %).
+    limit (hard landings the report fails at 1 %).  With a chatter weight c it is
+    multiplied by max(0, 1 - c * high_frequency_share): the share of the joint-power
+    variance above 30 Hz, the report's chatter measure (it fails a gait at 10 %).
     """
     fit = config.fitness
     distance = max(float(summary["distance"]), 0.0)
@@ -101,6 +103,8 @@ def gait_fitness(summary: dict, config) -> float:
     if fit.penetration_weight > 0.0:
         share = int(summary["deep_contact_substeps"]) / max(int(summary["touching_substeps"]), 1)
         score *= max(0.0, 1.0 - fit.penetration_weight * share)
+    if fit.chatter_weight > 0.0:
+        score *= max(0.0, 1.0 - fit.chatter_weight * float(summary["high_frequency_share"]))
     return max(score, config.episode.fitness_eps)
 
 

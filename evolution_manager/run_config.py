@@ -64,7 +64,8 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
                   "neat.novelty_archive_threshold": 1.0, "neat.novelty_archive_raise_above": 4,
                   "neat.novelty_archive_patience": 10, "brain.frame": "sides",
                   "brain.min_swing_steps": DEFAULT_MIN_SWING_STEPS, "fitness.flight_weight": 0.0,
-                  "fitness.penetration_weight": 0.0, "neat.recurrent_link_share": None}
+                  "fitness.penetration_weight": 0.0, "neat.recurrent_link_share": None,
+                  "fitness.chatter_weight": 0.0}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -201,6 +202,12 @@ class FitnessConfig:
             "whose deepest contact sank more than 5 mm into it (biped_sim.skeleton."
             "DEEP_CONTACT_M, the validity report's penetration limit, which fails a gait at "
             "1 %): hard landings; 0 = no penetration term")
+    chatter_weight: float = setting(
+        0.0, minimum=0.0,
+        doc="gait mode: the score is multiplied by max(0, 1 - chatter_weight * high-frequency "
+            "share), the share of the joint-power variance above 30 Hz over every physics "
+            "substep (biped_sim.joint_power, the validity report's chatter measure, which "
+            "fails a gait at 10 %): muscles buzzing against the solver; 0 = no chatter term")
     behaviour_seconds: int = setting(
         30, minimum=1, maximum=100_000,
         doc="novelty search (neat.selection novelty or blend): a genome's behaviour is its "

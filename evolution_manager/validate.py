@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from biped_sim.joint_power import CHATTER_CUTOFF_HZ, high_frequency_share
 from biped_sim.skeleton import DEEP_CONTACT_M, GRAVITY, deepest_penetration
 from evolution_manager.biped_task import (carries_settings, controller_for, make_runner,
                                           recorded_settings)
@@ -48,7 +49,7 @@ class Thresholds:
     # 99th percentile of the deepest contact per substep on the ground (fitness too: one limit)
     penetration_p99_mm: float = DEEP_CONTACT_M * 1000.0
     clamp_share: float = 0.0            # substeps with a joint at Bullet's velocity clamp
-    high_frequency_hz: float = 30.0     # joint power above this is chatter, not gait
+    high_frequency_hz: float = CHATTER_CUTOFF_HZ  # joint power above this is chatter
     high_frequency_share: float = 0.10  # share of joint-power variance above it
     high_frequency_floor_w: float = 1.0  # RMS power (W) below which the share is not judged
 
@@ -62,10 +63,14 @@ class SubstepRecorder:
         self.clamp = skeleton.sim.engine.max_joint_velocity
         self.strength = np.asarray(skeleton.model.strength, dtype=float)
         self.force, self.penetration, self.foot_load = [], [], []
-        self.touching, self.power, self.clamped, self.saturated = [], [], [], []
+        self.touching, self.clamped, self.saturated = [], [], []
 
     def __call__(self, skeleton, torque) -> None:
-        """Record ground forces, penetration, joint power and engine limits of one substep."""
+        """Record ground forces, penetration and engine limits of one substep.
+
+        Joint power is the skeleton's own log (``Skeleton.power_log``), the one the
+        episode summary's ``high_frequency_share`` is computed from.
+        """
         total, load = 0.0, [0.0, 0.0]
         points = skeleton.ground_contact_points()
         for point in points:
@@ -82,7 +87,6 @@ class SubstepRecorder:
         self.penetration.append(deepest)
         self.touching.append(touching)
         self.foot_load.append(load)
-        self.power.append(tau * qd[3:])
         self.clamped.append(np.abs(qd) >= self.clamp * (1.0 - 1e-6))
         self.saturated.append(np.abs(tau) >= self.strength * (1.0 - 1e-9))
 
@@ -125,7 +129,8 @@ def _measured_run(config: RunConfig, make_controller,
         masses = runner.skeleton.masses
         end_vz = float(masses @ velocities[:, 2] / masses.sum())
         extra = {"leads": leads, "unloaded_flag_steps": unloaded_flags, "end_vz": end_vz,
-                 "mass": runner.skeleton.total_mass}
+                 "mass": runner.skeleton.total_mass,
+                 "power": runner.skeleton.power_log.powers().copy()}
         return _summary(runner.result()), recorder, extra
 
 
@@ -135,25 +140,6 @@ def _plain_run(config: RunConfig, make_controller) -> dict:
 
 
 # ------------------------------------------------------------------ measures
-
-def high_frequency_share(power: np.ndarray, dt: float, cutoff_hz: float) -> tuple[float, float]:
-    """Share of the joint-power variance above ``cutoff_hz``, and its RMS (W).
-
-    ``power`` is substeps x joints.  Each joint's power, its mean removed, goes through
-    an FFT; the spectra of all joints are summed, so the joints doing the work weigh most.
-    """
-    if len(power) < 4:
-        return 0.0, 0.0
-    centred = power - power.mean(axis=0)
-    spectrum = np.abs(np.fft.rfft(centred, axis=0)) ** 2
-    freqs = np.fft.rfftfreq(len(power), dt)
-    total = float(spectrum[1:].sum())
-    high = float(spectrum[freqs > cutoff_hz].sum())
-    if total <= 0.0:
-        return 0.0, 0.0
-    variance = float((centred ** 2).sum(axis=1).mean())
-    return high / total, float(np.sqrt(variance * high / total))
-
 
 def lead_changes(leads, dead_band: float = 0.02) -> int:
     """How often the feet pass each other in x: sign changes of L_x - R_x.
@@ -170,14 +156,13 @@ def _measures(recorder: SubstepRecorder, extra: dict, summary: dict, th: Thresho
     n = len(recorder.force)
     force = np.asarray(recorder.force) / weight
     loads = np.asarray(recorder.foot_load).reshape(-1, 2) / weight
-    power = np.asarray(recorder.power).reshape(-1, 11)
     touching = np.asarray(recorder.touching, dtype=bool)
     depth = np.asarray(recorder.penetration)[touching] * 1000.0 if touching.any() else [0.0]
     duration = n * recorder.dt
     mean_force = float(force.mean()) if n else 0.0
     # m dv = ground impulse - m g T + other impulse: what the ground did not give, per m g T.
     unexplained = (extra["end_vz"] / (GRAVITY * duration) + 1.0 - mean_force) if n else 0.0
-    share, rms = high_frequency_share(power, recorder.dt, th.high_frequency_hz)
+    share, rms = high_frequency_share(extra["power"], recorder.dt, th.high_frequency_hz)
     positive_work = summary["positive_work_j"]   # the runner's sum: the fitness's too
     distance = summary["distance_m"]
     loaded = loads > th.load_share

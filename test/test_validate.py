@@ -23,14 +23,15 @@ if str(ROOT) not in sys.path:
 
 from biped_sim.bullet import pybullet as p  # noqa: E402
 from biped_sim.config import BULLET_DAMPING, EngineConfig, SimConfig  # noqa: E402
+from biped_sim.joint_power import high_frequency_share  # noqa: E402
 from biped_sim.render import StandController  # noqa: E402
 from biped_sim.skeleton import Skeleton  # noqa: E402
 from evolution_manager.biped_task import replay_episode  # noqa: E402
 from evolution_manager.run_config import (CONFIG_DIR, RunConfig, load_run_config,  # noqa: E402
                                           override, physics_name, resolve_extends)
 from evolution_manager.validate import (format_report, genome_settings,  # noqa: E402
-                                        high_frequency_share, lead_changes, main,
-                                        validate_controller, validate_genome, with_physics)
+                                        lead_changes, main, validate_controller,
+                                        validate_genome, with_physics)
 from neat_brain.controller import MissingOutputMap  # noqa: E402
 from neat_brain.genome import load_genome  # noqa: E402
 from graph_helpers import V1_WALKER  # noqa: E402

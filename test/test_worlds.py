@@ -18,6 +18,7 @@ import pytest
 
 from biped_sim.config import EpisodeConfig, SimConfig
 from biped_sim.episode import EpisodeRunner
+from biped_sim.joint_power import high_frequency_share
 from biped_sim.skeleton import GRAVITY
 from evolution_manager.biped_task import controller_for, make_runner, replay_episode, score_summary
 from evolution_manager.run_config import (WORLDS, RunConfig, config_digest, load_run_config,
@@ -159,17 +160,37 @@ def test_the_push_is_seeded_the_same_at_every_reset_and_off_by_default():
 
 # ------------------------------------------------------------- energy term
 
-def test_positive_work_is_the_sum_of_every_substeps_positive_joint_power():
+class PowerProbe:
+    """Substep observer: each joint's torque times its velocity read after the substep."""
+
+    def __init__(self):
+        self.rows = []
+
+    def __call__(self, skeleton, torque) -> None:
+        _, qd = skeleton.joint_states_now()
+        self.rows.append(np.asarray(torque, dtype=float) * qd[3:])
+
+
+def test_the_joint_power_log_gives_the_positive_work_and_the_chatter_share():
     with EpisodeRunner() as runner:
-        recorder = SubstepRecorder(runner.skeleton)
-        runner.substep_observer = recorder
+        probe = PowerProbe()
+        runner.substep_observer = probe
         run_open_loop(runner, 90)
         result = runner.result()
-    power = np.asarray(recorder.power).reshape(-1, 11)
+        logged = runner.skeleton.power_log.powers().copy()
+    power = np.asarray(probe.rows)
     assert len(power) == result.steps * runner.sim.substeps and result.steps > 30
-    expected = float(np.clip(power, 0.0, None).sum() * recorder.dt)
+    assert np.array_equal(logged, power)   # every substep, tau * qd after it, bit for bit
+    expected = float(np.clip(power, 0.0, None).sum() * runner.skeleton.dt)
     assert result.positive_work == pytest.approx(expected, rel=1e-9) and expected > 1.0
     assert result.body_weight == pytest.approx(runner.skeleton.total_mass * GRAVITY)
+    share, _ = high_frequency_share(power, runner.skeleton.dt)
+    assert result.high_frequency_share == share and 0.0 < share < 1.0
+    assert result.to_dict()["high_frequency_share"] == share
+    with EpisodeRunner() as again:
+        run_open_loop(again, 30)   # a shorter episode: the log starts afresh at every reset
+        run_open_loop(again, 10)
+        assert len(again.skeleton.power_log.powers()) == 10 * again.sim.substeps
 
 
 def test_the_energy_term_takes_weight_times_work_over_body_weight_off_the_gait_score():
@@ -265,6 +286,22 @@ def test_the_penetration_term_scales_the_gait_score_by_the_deep_share():
     assert score_summary(summary, paper) == 3.2   # the paper's fitness has no such term
     sunk = dict(summary, deep_contact_substeps=9000)
     assert score_summary(sunk, hard) == gait.episode.fitness_eps
+
+
+# ----------------------------------------------------------- chatter term
+
+def test_the_chatter_term_scales_the_gait_score_by_the_high_frequency_share():
+    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
+               "high_frequency_share": 0.1}
+    gait = override(RunConfig(), **{"fitness.mode": "gait"})
+    buzzing = override(gait, **{"fitness.chatter_weight": 5.0})   # 10 % above 30 Hz: half
+    assert score_summary(summary, buzzing) == pytest.approx(0.5 * score_summary(summary, gait))
+    smooth = dict(summary, high_frequency_share=0.0)
+    assert score_summary(smooth, buzzing) == score_summary(smooth, gait)
+    paper = override(RunConfig(), **{"fitness.chatter_weight": 5.0})
+    assert score_summary(summary, paper) == 3.2   # the paper's fitness has no such term
+    noise = dict(summary, high_frequency_share=0.5)
+    assert score_summary(noise, buzzing) == gait.episode.fitness_eps
 
 
 # ----------------------------------------------- the closed-loop time-step check
