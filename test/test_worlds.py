@@ -241,20 +241,6 @@ def test_flight_steps_count_the_control_steps_with_both_flags_off():
     assert result.steps == 300 and result.flight_steps == sum(both_off) > 0
 
 
-def test_the_flight_term_scales_the_gait_score_by_the_flight_share():
-    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
-               "flight_steps": 60}                                 # 10 % in flight
-    gait = override(RunConfig(), **{"fitness.mode": "gait"})
-    airborne = override(gait, **{"fitness.flight_weight": 5.0})
-    assert score_summary(summary, airborne) == pytest.approx(0.5 * score_summary(summary, gait))
-    grounded = dict(summary, flight_steps=0)
-    assert score_summary(grounded, airborne) == score_summary(grounded, gait)
-    paper = override(RunConfig(), **{"fitness.flight_weight": 5.0})
-    assert score_summary(summary, paper) == 3.2   # the paper's fitness has no flight term
-    always = dict(summary, flight_steps=600)
-    assert score_summary(always, airborne) == gait.episode.fitness_eps
-
-
 # ------------------------------------------------------- penetration term
 
 SEED1_WALK = ROOT / "results" / "probes" / "walker_frame_long_seed1" / "champions" / \
@@ -272,36 +258,37 @@ def test_deep_contacts_are_counted_as_the_validity_report_measures_them():
     assert result.to_dict()["deep_contact_substeps"] == result.deep_contact_substeps
 
 
-def test_the_penetration_term_scales_the_gait_score_by_the_deep_share():
+# ------------------------------------------------ the gait terms, each a share
+
+# (setting, weight, the summary's share at which the score halves, summaries with no
+# share: the term leaves the score alone, a summary with a share that zeroes it)
+GAIT_TERMS = [
+    ("fitness.flight_weight", 5.0, {"flight_steps": 60},          # 10 % in flight
+     [{"flight_steps": 0}], {"flight_steps": 600}),
+    ("fitness.penetration_weight", 10.0,                           # 5 % deep
+     {"flight_steps": 0, "touching_substeps": 9000, "deep_contact_substeps": 450},
+     [{"deep_contact_substeps": 0}, {"touching_substeps": 0, "deep_contact_substeps": 0}],
+     {"deep_contact_substeps": 9000}),
+    ("fitness.chatter_weight", 5.0, {"high_frequency_share": 0.1},  # 10 % above 30 Hz
+     [{"high_frequency_share": 0.0}], {"high_frequency_share": 0.5}),
+]
+
+
+@pytest.mark.parametrize("key, weight, half, clean, zero", GAIT_TERMS,
+                         ids=[term[0].split(".")[1] for term in GAIT_TERMS])
+def test_each_gait_term_multiplies_the_score_by_one_minus_weight_times_its_share(
+        key, weight, half, clean, zero):
     summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
-               "flight_steps": 0, "touching_substeps": 9000, "deep_contact_substeps": 450}
+               **half}
     gait = override(RunConfig(), **{"fitness.mode": "gait"})
-    hard = override(gait, **{"fitness.penetration_weight": 10.0})   # 5 % deep: half
-    assert score_summary(summary, hard) == pytest.approx(0.5 * score_summary(summary, gait))
-    soft = dict(summary, deep_contact_substeps=0)
-    assert score_summary(soft, hard) == score_summary(soft, gait)
-    airborne = dict(summary, touching_substeps=0, deep_contact_substeps=0)
-    assert score_summary(airborne, hard) == score_summary(airborne, gait)
-    paper = override(RunConfig(), **{"fitness.penetration_weight": 10.0})
+    weighted = override(gait, **{key: weight})
+    assert score_summary(summary, weighted) == pytest.approx(0.5 * score_summary(summary, gait))
+    for changes in clean:
+        plain = {**summary, **changes}
+        assert score_summary(plain, weighted) == score_summary(plain, gait)
+    paper = override(RunConfig(), **{key: weight})
     assert score_summary(summary, paper) == 3.2   # the paper's fitness has no such term
-    sunk = dict(summary, deep_contact_substeps=9000)
-    assert score_summary(sunk, hard) == gait.episode.fitness_eps
-
-
-# ----------------------------------------------------------- chatter term
-
-def test_the_chatter_term_scales_the_gait_score_by_the_high_frequency_share():
-    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
-               "high_frequency_share": 0.1}
-    gait = override(RunConfig(), **{"fitness.mode": "gait"})
-    buzzing = override(gait, **{"fitness.chatter_weight": 5.0})   # 10 % above 30 Hz: half
-    assert score_summary(summary, buzzing) == pytest.approx(0.5 * score_summary(summary, gait))
-    smooth = dict(summary, high_frequency_share=0.0)
-    assert score_summary(smooth, buzzing) == score_summary(smooth, gait)
-    paper = override(RunConfig(), **{"fitness.chatter_weight": 5.0})
-    assert score_summary(summary, paper) == 3.2   # the paper's fitness has no such term
-    noise = dict(summary, high_frequency_share=0.5)
-    assert score_summary(noise, buzzing) == gait.episode.fitness_eps
+    assert score_summary({**summary, **zero}, weighted) == gait.episode.fitness_eps
 
 
 # ----------------------------------------------- the closed-loop time-step check
