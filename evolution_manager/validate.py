@@ -128,9 +128,11 @@ def _measured_run(config: RunConfig, make_controller,
         _, velocities = runner.skeleton.link_states(velocity=True)
         masses = runner.skeleton.masses
         end_vz = float(masses @ velocities[:, 2] / masses.sum())
+        # (share, RMS) from the skeleton's joint-power log, read while the runner is open
+        chatter = high_frequency_share(runner.skeleton.power_log.powers(), runner.skeleton.dt,
+                                       th.high_frequency_hz)
         extra = {"leads": leads, "unloaded_flag_steps": unloaded_flags, "end_vz": end_vz,
-                 "mass": runner.skeleton.total_mass,
-                 "power": runner.skeleton.power_log.powers().copy()}
+                 "mass": runner.skeleton.total_mass, "chatter": chatter}
         return _summary(runner.result()), recorder, extra
 
 
@@ -162,7 +164,7 @@ def _measures(recorder: SubstepRecorder, extra: dict, summary: dict, th: Thresho
     mean_force = float(force.mean()) if n else 0.0
     # m dv = ground impulse - m g T + other impulse: what the ground did not give, per m g T.
     unexplained = (extra["end_vz"] / (GRAVITY * duration) + 1.0 - mean_force) if n else 0.0
-    share, rms = high_frequency_share(extra["power"], recorder.dt, th.high_frequency_hz)
+    share, rms = extra["chatter"]
     positive_work = summary["positive_work_j"]   # the runner's sum: the fitness's too
     distance = summary["distance_m"]
     loaded = loads > th.load_share
