@@ -14,6 +14,8 @@ sim:
   foot_sensing: load
   foot_load_threshold: 0.05
   action_delay_steps: 0
+  late_target_share: 0.0
+  late_target_seed: 0
   engine:
     max_joint_velocity: 1000.0
     linear_damping: 0.0
@@ -66,6 +68,8 @@ inputs:
 brain:
   output_map: widened
   output_margin: 0.02
+  frame: sides
+  min_swing_steps: 6
 fitness:
   mode: paper
   step_bonus: 0.1
@@ -74,6 +78,9 @@ fitness:
   survival_bonus: 1.0
   speed_cap: 0.0
   energy_weight: 0.0
+  flight_weight: 0.0
+  penetration_weight: 0.0
+  chatter_weight: 0.0
   behaviour_seconds: 30
 neat:
   population_size: 466
@@ -93,6 +100,7 @@ neat:
   add_node_rate: 0.03
   add_connection_rate: 0.05
   allow_recurrent: true
+  recurrent_link_share: null
   add_connection_attempts: 20
   toggle_enable_rate: 0.0
   crossover_rate: 0.75
@@ -130,6 +138,7 @@ worlds:
   names: []
   combine: worst
   push_velocity: 0.1
+  late_target_share: 0.03
 run:
   generations: 100
   backend: inprocess
