@@ -29,7 +29,7 @@ ROWS = [(table.parent.name, row) for table in sorted(RESULTS.glob("*/table.json"
 
 def test_every_experiment_has_a_table():
     assert {"paper_exp1", "paper_exp2", "walker", "walker_long",
-            "paper_exp1_v2", "walker_frame"} <= {name for name, _ in ROWS}
+            "paper_exp1_v2", "walker_frame", "walker_frame_gait"} <= {name for name, _ in ROWS}
 
 
 @pytest.mark.parametrize("experiment, row", ROWS,
@@ -41,6 +41,9 @@ def test_a_committed_champion_replays_its_table_row(experiment, row):
     assert (result["fitness"], result["steps"], result["reason"], result["gait_steps"]) == \
         (row["distance_m"], row["steps"], row["reason"], row["gait_steps"])
 
+
+# the experiment and seed whose champion is neat_brain/champions/walker.json
+SHIPPED = ("walker_frame_gait", 3)
 
 JUDGED = [(name, row) for name, row in ROWS if "valid" in row]
 
@@ -56,12 +59,13 @@ def test_a_judged_champion_keeps_its_verdict_and_report(experiment, row):
 
 
 def test_the_shipped_walker_is_a_committed_champion_with_its_row():
-    """neat_brain/champions/walker.json is results/walker_frame's champion (same genome)."""
+    """neat_brain/champions/walker.json is results/walker_frame_gait's champion (same genome)."""
     shipped = json.loads((ROOT / "neat_brain" / "champions" / "walker.json").read_text())
-    committed = json.loads((RESULTS / "walker_frame" / "seed2" / "champion.json").read_text())
+    committed = json.loads((RESULTS / SHIPPED[0] / f"seed{SHIPPED[1]}" / "champion.json")
+                           .read_text())
     genome_keys = ("key", "num_inputs", "num_outputs", "activation", "nodes", "connections",
                    "output_map")
     assert {k: shipped[k] for k in genome_keys} == {k: committed[k] for k in genome_keys}
     assert shipped["metadata"]["sim_settings"] == committed["metadata"]["sim_settings"]
-    row = next(r for name, r in ROWS if name == "walker_frame" and r["seed"] == 2)
+    row = next(r for name, r in ROWS if (name, r["seed"]) == SHIPPED)
     assert row["valid"] and row["steps"] == 10000 and row["physics"] == "v2"

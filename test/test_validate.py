@@ -206,4 +206,6 @@ def test_the_command_names_bad_input_and_exits_2(tmp_path, capsys, content, mess
 def test_the_command_prints_the_report_and_its_verdict(capsys):
     assert main([str(WALKER), "--physics", "physics_v1", "--max-steps", "60"]) == 1
     lines = capsys.readouterr().out.splitlines()
-    assert len(lines) == 15 and lines[-1].startswith("physically valid: no (time_step")
+    # the v2 walker under the first physics: it falls within a few steps, invalid
+    assert len(lines) == 15 and lines[1].startswith("physics at 480 Hz")
+    assert lines[-1].startswith("physically valid: no (") and lines[-1].endswith(")")

@@ -15,6 +15,8 @@
       foot_sensing: load
       foot_load_threshold: 0.05
       action_delay_steps: 0
+      late_target_share: 0.0
+      late_target_seed: 0
       engine:
         max_joint_velocity: 1000.0
         linear_damping: 0.0
