@@ -27,6 +27,10 @@ ROWS = [(table.parent.name, row) for table in sorted(RESULTS.glob("*/table.json"
         for row in json.loads(table.read_text())]
 
 
+# the experiment and seed whose champion is neat_brain/champions/walker.json
+SHIPPED = ("walker_frame_gait", 3)
+
+
 def test_every_experiment_has_a_table():
     assert {"paper_exp1", "paper_exp2", "walker", "walker_long",
             "paper_exp1_v2", "walker_frame", "walker_frame_gait"} <= {name for name, _ in ROWS}
@@ -41,9 +45,6 @@ def test_a_committed_champion_replays_its_table_row(experiment, row):
     assert (result["fitness"], result["steps"], result["reason"], result["gait_steps"]) == \
         (row["distance_m"], row["steps"], row["reason"], row["gait_steps"])
 
-
-# the experiment and seed whose champion is neat_brain/champions/walker.json
-SHIPPED = ("walker_frame_gait", 3)
 
 JUDGED = [(name, row) for name, row in ROWS if "valid" in row]
 
