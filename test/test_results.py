@@ -32,8 +32,8 @@ SHIPPED = ("walker_frame_gait", 3)
 
 
 def test_every_experiment_has_a_table():
-    assert {"paper_exp1", "paper_exp2", "walker", "walker_long",
-            "paper_exp1_v2", "walker_frame", "walker_frame_gait"} <= {name for name, _ in ROWS}
+    assert {"paper_exp1", "paper_exp2", "walker", "walker_long", "paper_exp1_v2",
+            "paper_exp2_v2", "walker_frame", "walker_frame_gait"} <= {name for name, _ in ROWS}
 
 
 @pytest.mark.parametrize("experiment, row", ROWS,
