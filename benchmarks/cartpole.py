@@ -463,6 +463,7 @@ class RunResult:
     log: dict | None = None
     population: int = 0
     rules: dict | None = None            # test_top=k rule -> (generation, evaluations)
+    restarts: int = 0                    # fresh starts (NeatConfig.restart_generations)
 
 
 def run_neat(config, num_inputs: int, evaluator, seed: int, generations: int,
@@ -486,11 +487,11 @@ def run_neat(config, num_inputs: int, evaluator, seed: int, generations: int,
     if solution is None:
         return RunResult(seed, False, population.total_evaluations, len(species),
                          seconds=seconds, species=species, log=log, population=size,
-                         rules=rules)
+                         rules=rules, restarts=population.restarts)
     genome = solution.genome
     return RunResult(seed, True, solution.evaluations, solution.generation + 1,
                      genome.num_hidden(), genome.num_enabled(), seconds, species, log,
-                     size, rules)
+                     size, rules, population.restarts)
 
 
 def _run_job(job: tuple) -> RunResult:
@@ -576,7 +577,7 @@ def per_run_lines(results: list[RunResult]) -> str:
     """One line per run: seed, solved, evaluations, generations, test log."""
     return "\n".join(f"seed {r.seed}: solved={r.solved} evaluations={r.evaluations:,} "
                      f"generations={r.generations} hidden={r.hidden} {r.log or ''} "
-                     f"({r.seconds:.0f} s)"
+                     f"({r.seconds:.0f} s)" + (f" restarts={r.restarts}" if r.restarts else "")
                      + (f" rules={r.rules}" if r.rules else "") for r in results)
 
 

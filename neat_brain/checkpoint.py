@@ -2,8 +2,8 @@
 
 Everything the next generation depends on is saved: config, genomes (in
 order), species (keys, records, representatives, members), innovation tables,
-the stall record, counters, the best genome, both RNG states and, under novelty
-search, the novelty archive.  Floats go
+the stall record, counters, the restart record, the best genome, both RNG states
+and, under novelty search, the novelty archive.  Floats go
 through ``repr`` in JSON, which round-trips exactly, so a resumed run is
 bit-identical to an uninterrupted one.
 """
@@ -81,6 +81,7 @@ def checkpoint_to_dict(population) -> dict:
         "rng": {"python": [version, list(state), gauss],
                 "numpy": population.np_rng.bit_generator.state},
         "novelty": None if population.novelty is None else population.novelty.to_dict(),
+        "restarts": {"count": population.restarts, "attempt_start": population.attempt_start},
     }
 
 
@@ -180,6 +181,10 @@ def checkpoint_from_dict(data: dict, source: str = "<checkpoint>") -> Population
     population.np_rng = np.random.Generator(np.random.PCG64())
     population.np_rng.bit_generator.state = data["rng"]["numpy"]
     population.novelty = _novelty_from_dict(data.get("novelty"), config, source)
+    # Checkpoints written before restart_generations existed: no restart yet.
+    restarts = data.get("restarts") or {"count": 0, "attempt_start": 0}
+    population.restarts = int(restarts["count"])
+    population.attempt_start = int(restarts["attempt_start"])
     return population
 
 
@@ -255,6 +260,10 @@ def check_fields(data: dict, source: str) -> None:
     field.integer("next_key", 0, 2**63)
     stall = field.mapping("stall")
     _Fields(stall, source, "stall.").integer("last_improved", 0, generation)
+    if data.get("restarts") is not None:
+        restarts = _Fields(field.mapping("restarts"), source, "restarts.")
+        restarts.integer("count", 0, generation)
+        restarts.integer("attempt_start", 0, generation)
     innovation = _Fields(field.mapping("innovation"), source, "innovation.")
     innovation.integer("next_innovation", 0, 2**63)
     innovation.integer("next_node_id", num_inputs + 1 + num_outputs, 2**63)

@@ -126,6 +126,12 @@ class NeatConfig:
         20, minimum=1, doc="if the best fitness has not improved in this many generations, "
                            "only the top stall_keep_species species reproduce (NEAT: 20)")
     stall_keep_species: int = setting(2, minimum=1, doc="species kept on a population stall")
+    restart_generations: Optional[int] = setting(
+        None, minimum=1,
+        doc="a run with a goal (fitness_threshold or an is_solution test) that has not met it "
+            "this many generations after its start starts again from a fresh initial "
+            "population (innovations, keys, generations and evaluations count on; a "
+            "restart strategy as in Auger & Hansen 2005); null: never")
     activation_slope: float = setting(4.9, exclusive_minimum=0.0,
                                       doc="a in f(x) = 1/(1+exp(-a x)) (NEAT: 4.9)")
     # ---------------------------------------------------------------- evaluation

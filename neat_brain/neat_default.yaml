@@ -100,6 +100,8 @@ stagnation_generations: 15
 population_stall_generations: 20
 # species kept on a population stall
 stall_keep_species: 2
+# a run with a goal (fitness_threshold or an is_solution test) that has not met it this many generations after its start starts again from a fresh initial population (innovations, keys, generations and evaluations count on; a restart strategy as in Auger & Hansen 2005); null: never
+restart_generations: null
 # a in f(x) = 1/(1+exp(-a x)) (NEAT: 4.9)
 activation_slope: 4.9
 

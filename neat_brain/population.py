@@ -63,8 +63,12 @@ class Population:
         self.tracker = InnovationTracker(next_innovation=0,
                                          next_node_id=num_inputs + 1 + num_outputs)
         self.species_set = SpeciesSet(config.compatibility_threshold)
+        self._seed_population()
+
+    def _seed_population(self) -> None:
+        """Make this attempt's generation 0: fresh initial genomes, grouped into species."""
         self.genomes: list[Genome] = [self._initial_genome() for _ in
-                                      range(config.population_size)]
+                                      range(self.config.population_size)]
         self._initial_speciation()
 
     def _start_fresh(self, config: NeatConfig, num_inputs: int, num_outputs: int,
@@ -84,6 +88,8 @@ class Population:
         self.evaluations_before = 0
         self.stall = StallRecord()
         self.novelty = new_archive(config)
+        self.restarts = 0          # fresh starts so far (config.restart_generations)
+        self.attempt_start = 0     # the generation the current attempt began in
 
     # ---------------------------------------------------------------- generation 0
     def _new_key(self) -> int:
@@ -142,7 +148,9 @@ class Population:
         generation that holds a solution is not reproduced: the loop stops in
         it, ``self.generation`` is the solving generation and ``self.solution``
         says which genome it was and after how many evaluations.  A reporter's
-        ``end_generation`` returning True also ends the run.
+        ``end_generation`` returning True also ends the run.  With a goal and
+        ``config.restart_generations`` = R, an attempt that has not met it in R
+        generations is replaced by a fresh initial population (:meth:`restart`).
         """
         threshold = (self.config.fitness_threshold if fitness_threshold is CONFIG_THRESHOLD
                      else fitness_threshold)
@@ -153,7 +161,10 @@ class Population:
             stats = self.evaluate_generation(evaluator)
             hooks.post_evaluate(self, stats)
             self.solution = self._find_solution(threshold, is_solution)
-            if self.solution is None:
+            has_goal = threshold is not None or is_solution is not None
+            if self.solution is None and has_goal and self._restart_due():
+                self.restart(stats, started)
+            elif self.solution is None:
                 self.reproduce_generation(stats, started)
             else:
                 stats["wall_time"] = time.perf_counter() - started
@@ -214,6 +225,35 @@ class Population:
         end = time.perf_counter()
         stats["evolve_time"] = end - evolve_start
         stats["wall_time"] = end - started
+
+    def _restart_due(self) -> bool:
+        limit = self.config.restart_generations
+        return limit is not None and self.generation + 1 - self.attempt_start >= limit
+
+    def restart(self, stats: dict, started: float) -> None:
+        """Begin a new attempt: the next generation is a fresh initial population.
+
+        Why: a run's fate is mostly decided by its first generations' draws (a
+        population converged on a dead end rarely leaves it; docs/neat.md, DPNV),
+        so a stuck run is better spent on a fresh start than on more generations.
+        The generation counter, evaluations, genome keys, innovation numbers,
+        species keys and the random generators run on, so a restarted run is still
+        one seeded, resumable run; what measured the old attempt's progress goes
+        (species, the stall record, the novelty archive).  ``best_genome`` stays the
+        best of the whole run.  Completes ``stats`` (``restarted``: True).
+        """
+        evolve_start = time.perf_counter()
+        self.generation += 1
+        self.attempt_start = self.generation
+        self.restarts += 1
+        self.stall = StallRecord(last_improved=self.generation)
+        self.novelty = new_archive(self.config)
+        species_key = self.species_set.next_key
+        self.species_set = SpeciesSet(self.config.compatibility_threshold)
+        self.species_set.next_key = species_key
+        self._seed_population()
+        end = time.perf_counter()
+        stats.update(restarted=True, evolve_time=end - evolve_start, wall_time=end - started)
 
     def _find_solution(self, threshold: float | None,
                        is_solution: Callable[[Genome], bool] | None) -> Optional[Solution]:

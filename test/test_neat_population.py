@@ -254,3 +254,74 @@ def test_a_checkpoint_from_before_threshold_control_resumes_with_the_step_rule(t
     del data["config"]["threshold_control"]
     path.write_text(json.dumps(data))
     assert load_checkpoint(path).config.threshold_control == "step"
+
+
+RESTART = XOR.replace(population_size=30, restart_generations=3)
+
+
+def never_solved(genome) -> bool:
+    return False
+
+
+def test_a_run_that_misses_its_goal_restarts_from_a_fresh_population():
+    pop = Population(RESTART, 2, 1, seed=4)
+    first_keys = {g.key for g in pop.genomes}
+    rows = []
+    pop.run(SerialEvaluator(xor_fitness), 7, [FunctionReporter(lambda p, r: rows.append(r))],
+            fitness_threshold=None, is_solution=never_solved)
+    # generations 0-2 are attempt 1, 3-5 attempt 2, 6 begins attempt 3
+    assert [bool(r.get("restarted")) for r in rows] == [False, False, True] * 2 + [False]
+    assert pop.restarts == 2 and pop.attempt_start == 6 and pop.generation == 7
+    assert pop.total_evaluations == 7 * 30
+    fresh = Population(RESTART, 2, 1, seed=4)
+    fresh.run(SerialEvaluator(xor_fitness), 3, fitness_threshold=None, is_solution=never_solved)
+    # a fresh start is NEAT's minimal genome again, under new keys, in new species
+    assert all(g.num_hidden() == 0 and len(g.connections) == 3 for g in fresh.genomes)
+    assert min(g.key for g in fresh.genomes) > max(first_keys)
+    assert min(fresh.species) > max(s for r in rows[:3] for s in map(int, r["species_sizes"]))
+    assert pop.best_genome.fitness == max(r["best_fitness"] for r in rows)
+
+
+def test_restarts_need_a_goal_and_leave_a_run_solved_in_time_unchanged():
+    plain = Population(XOR.replace(population_size=30), 2, 1, seed=4)
+    plain.run(SerialEvaluator(xor_fitness), 5, fitness_threshold=None)
+    restart = Population(RESTART, 2, 1, seed=4)
+    restart.run(SerialEvaluator(xor_fitness), 5, fitness_threshold=None)
+    assert restart.restarts == 0 and genome_dicts(restart) == genome_dicts(plain)
+    evaluator = XorEvaluator()
+    solved = []
+    for config in (XOR, XOR.replace(restart_generations=100)):
+        pop = Population(config, 2, 1, seed=0)
+        pop.run(evaluator, 100, fitness_threshold=None, is_solution=evaluator.is_solution)
+        solved.append((pop.solution.evaluations, genome_to_dict(pop.solution.genome)))
+    assert solved[0] == solved[1]
+
+
+def test_a_run_resumed_across_a_restart_is_bit_identical(tmp_path):
+    straight = Population(RESTART, 2, 1, seed=6)
+    straight.run(SerialEvaluator(xor_fitness), 8, fitness_threshold=None,
+                 is_solution=never_solved)
+    split = Population(RESTART, 2, 1, seed=6)
+    split.run(SerialEvaluator(xor_fitness), 4, fitness_threshold=None, is_solution=never_solved)
+    save_checkpoint(tmp_path / "ck.json", split)
+    resumed = load_checkpoint(tmp_path / "ck.json")
+    assert (resumed.restarts, resumed.attempt_start) == (1, 3)
+    resumed.run(SerialEvaluator(xor_fitness), 4, fitness_threshold=None,
+                is_solution=never_solved)
+    assert resumed.restarts == straight.restarts == 2
+    assert genome_dicts(resumed) == genome_dicts(straight)
+
+
+def test_a_checkpoint_from_before_restarts_resumes_with_none_made(tmp_path):
+    path = tmp_path / "old.json"
+    save_checkpoint(path, Population(RESTART, 2, 1, 0))
+    data = json.loads(path.read_text())
+    del data["restarts"]
+    path.write_text(json.dumps(data))
+    assert (load_checkpoint(path).restarts, load_checkpoint(path).attempt_start) == (0, 0)
+    data["restarts"] = {"count": 5, "attempt_start": 9}     # beyond generation 0
+    path.write_text(json.dumps(data))
+    with pytest.raises(CheckpointError, match="restarts"):
+        load_checkpoint(path)
+    with pytest.raises(ConfigError, match="restart_generations"):
+        NeatConfig.from_dict({"restart_generations": 0})
