@@ -15,6 +15,13 @@ Physics and scaling: benchmarks/cartpole.py.
 
     .venv/bin/python benchmarks/dpnv.py --runs 20 --test-top 5    # test the 5 best
 
+The best recipe measured (docs/neat.md, "Restarts, 40 seeds": 40 of 40 solved at 36,164
+evaluations on average under the "species or top 5" rule):
+
+    .venv/bin/python benchmarks/dpnv.py --runs 40 --test-species --record-top 5 --set \
+        add_connection_rate=0.05 compatibility_weight_coefficient=3.0 \
+        compatibility_threshold=4.0 recurrent_link_share=0.2 restart_generations=45
+
 Evaluations are ``Population.solution.evaluations`` (fitness evaluations, genomes
 scored one by one, up to the solution); the generalisation and 100,000-step tests
 are not counted, under any ``--test-top``.  Failed runs are reported apart and the
