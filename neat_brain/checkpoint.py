@@ -81,7 +81,9 @@ def checkpoint_to_dict(population) -> dict:
         "rng": {"python": [version, list(state), gauss],
                 "numpy": population.np_rng.bit_generator.state},
         "novelty": None if population.novelty is None else population.novelty.to_dict(),
-        "restarts": {"count": population.restarts, "attempt_start": population.attempt_start},
+        "restarts": {"count": population.restarts, "attempt_start": population.attempt_start,
+                     "attempt_best": _finite_or_none(population.attempt_best),
+                     "attempt_improved": population.attempt_improved},
     }
 
 
@@ -181,10 +183,12 @@ def checkpoint_from_dict(data: dict, source: str = "<checkpoint>") -> Population
     population.np_rng = np.random.Generator(np.random.PCG64())
     population.np_rng.bit_generator.state = data["rng"]["numpy"]
     population.novelty = _novelty_from_dict(data.get("novelty"), config, source)
-    # Checkpoints written before restart_generations existed: no restart yet.
+    # Checkpoints written before restarts existed: no restart yet, no attempt record.
     restarts = data.get("restarts") or {"count": 0, "attempt_start": 0}
     population.restarts = int(restarts["count"])
     population.attempt_start = int(restarts["attempt_start"])
+    population.attempt_best = _or_minus_inf(restarts.get("attempt_best"))
+    population.attempt_improved = int(restarts.get("attempt_improved", population.generation))
     return population
 
 
@@ -264,6 +268,13 @@ def check_fields(data: dict, source: str) -> None:
         restarts = _Fields(field.mapping("restarts"), source, "restarts.")
         restarts.integer("count", 0, generation)
         restarts.integer("attempt_start", 0, generation)
+        if "attempt_improved" in restarts.data:
+            restarts.integer("attempt_improved", 0, generation)
+        best = restarts.data.get("attempt_best")
+        if best is not None and (isinstance(best, bool) or not isinstance(best, (int, float))
+                                 or not math.isfinite(best)):
+            restarts.fail(f"'restarts.attempt_best' must be a finite number or null, not "
+                          f"{_short(repr(best))}")
     innovation = _Fields(field.mapping("innovation"), source, "innovation.")
     innovation.integer("next_innovation", 0, 2**63)
     innovation.integer("next_node_id", num_inputs + 1 + num_outputs, 2**63)

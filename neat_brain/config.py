@@ -132,6 +132,10 @@ class NeatConfig:
             "this many generations after its start starts again from a fresh initial "
             "population (innovations, keys, generations and evaluations count on; a "
             "restart strategy as in Auger & Hansen 2005); null: never")
+    restart_stall_generations: Optional[int] = setting(
+        None, minimum=1,
+        doc="such a run also starts again when its attempt's best fitness has not improved "
+            "in this many generations; null: never")
     activation_slope: float = setting(4.9, exclusive_minimum=0.0,
                                       doc="a in f(x) = 1/(1+exp(-a x)) (NEAT: 4.9)")
     # ---------------------------------------------------------------- evaluation

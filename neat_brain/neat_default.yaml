@@ -102,6 +102,8 @@ population_stall_generations: 20
 stall_keep_species: 2
 # a run with a goal (fitness_threshold or an is_solution test) that has not met it this many generations after its start starts again from a fresh initial population (innovations, keys, generations and evaluations count on; a restart strategy as in Auger & Hansen 2005); null: never
 restart_generations: null
+# such a run also starts again when its attempt's best fitness has not improved in this many generations; null: never
+restart_stall_generations: null
 # a in f(x) = 1/(1+exp(-a x)) (NEAT: 4.9)
 activation_slope: 4.9
 

@@ -90,6 +90,8 @@ class Population:
         self.novelty = new_archive(config)
         self.restarts = 0          # fresh starts so far (config.restart_generations)
         self.attempt_start = 0     # the generation the current attempt began in
+        self.attempt_best = float("-inf")   # the current attempt's best fitness ...
+        self.attempt_improved = 0           # ... and the generation it was reached
 
     # ---------------------------------------------------------------- generation 0
     def _new_key(self) -> int:
@@ -150,7 +152,9 @@ class Population:
         says which genome it was and after how many evaluations.  A reporter's
         ``end_generation`` returning True also ends the run.  With a goal and
         ``config.restart_generations`` = R, an attempt that has not met it in R
-        generations is replaced by a fresh initial population (:meth:`restart`).
+        generations is replaced by a fresh initial population (:meth:`restart`), and
+        with ``config.restart_stall_generations`` = S, so is one whose best fitness
+        has not improved in S generations.
         """
         threshold = (self.config.fitness_threshold if fitness_threshold is CONFIG_THRESHOLD
                      else fitness_threshold)
@@ -227,8 +231,11 @@ class Population:
         stats["wall_time"] = end - started
 
     def _restart_due(self) -> bool:
-        limit = self.config.restart_generations
-        return limit is not None and self.generation + 1 - self.attempt_start >= limit
+        """Tell whether this attempt is too old or its best fitness stalled too long."""
+        limit, stall = self.config.restart_generations, self.config.restart_stall_generations
+        too_old = limit is not None and self.generation + 1 - self.attempt_start >= limit
+        stalled = stall is not None and self.generation - self.attempt_improved >= stall
+        return too_old or stalled
 
     def restart(self, stats: dict, started: float) -> None:
         """Begin a new attempt: the next generation is a fresh initial population.
@@ -244,7 +251,8 @@ class Population:
         """
         evolve_start = time.perf_counter()
         self.generation += 1
-        self.attempt_start = self.generation
+        self.attempt_start = self.attempt_improved = self.generation
+        self.attempt_best = float("-inf")
         self.restarts += 1
         self.stall = StallRecord(last_improved=self.generation)
         self.novelty = new_archive(self.config)
@@ -272,6 +280,8 @@ class Population:
         best = max(self.genomes, key=lambda g: g.fitness)   # first of equals: stable
         self.generation_champion = best.copy()
         self.generation_champion.metadata = {**best.metadata, "generation": self.generation}
+        if best.fitness > self.attempt_best:
+            self.attempt_best, self.attempt_improved = best.fitness, self.generation
         if self.best_genome is None or best.fitness > self.best_genome.fitness:
             self.best_genome = best.copy()
             self.best_genome.metadata = {**best.metadata, "generation": self.generation}

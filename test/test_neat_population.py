@@ -319,9 +319,28 @@ def test_a_checkpoint_from_before_restarts_resumes_with_none_made(tmp_path):
     del data["restarts"]
     path.write_text(json.dumps(data))
     assert (load_checkpoint(path).restarts, load_checkpoint(path).attempt_start) == (0, 0)
-    data["restarts"] = {"count": 5, "attempt_start": 9}     # beyond generation 0
-    path.write_text(json.dumps(data))
-    with pytest.raises(CheckpointError, match="restarts"):
-        load_checkpoint(path)
+    for bad in ({"count": 5, "attempt_start": 9},       # beyond generation 0
+                {"count": 0, "attempt_start": 0, "attempt_best": "NaN"}):
+        data["restarts"] = bad
+        path.write_text(json.dumps(data))
+        with pytest.raises(CheckpointError, match="restarts"):
+            load_checkpoint(path)
     with pytest.raises(ConfigError, match="restart_generations"):
         NeatConfig.from_dict({"restart_generations": 0})
+
+
+def test_an_attempt_whose_best_fitness_stalls_restarts():
+    """Every genome scores 1.0: the best never improves after generation 0."""
+    config = XOR.replace(population_size=20, restart_stall_generations=2)
+    pop = Population(config, 2, 1, seed=3)
+    rows = []
+    pop.run(SerialEvaluator(lambda genome: 1.0), 7,
+            [FunctionReporter(lambda p, r: rows.append(r))],
+            fitness_threshold=None, is_solution=never_solved)
+    # attempts: generations 0-2, 3-5, 6: each stalls 2 generations after its first
+    assert [bool(r.get("restarted")) for r in rows] == [False, False, True] * 2 + [False]
+    assert (pop.restarts, pop.attempt_start, pop.attempt_improved) == (2, 6, 6)
+    improving = Population(config, 2, 1, seed=3)
+    improving.run(SerialEvaluator(lambda genome: float(genome.key)), 7,
+                  fitness_threshold=None, is_solution=never_solved)
+    assert improving.restarts == 0          # new keys score higher: the best improves
