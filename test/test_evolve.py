@@ -23,6 +23,16 @@ ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--population", "12", "--max-steps", "240", "--workers", "2", "--no-render", "--quiet"]
 
 
+def as_at_a_terminal() -> None:
+    """Give the child the default SIGINT a terminal gives (preexec_fn).
+
+    Run from a background job (``make test &``, ``nohup``), the test inherits
+    SIGINT ignored, and so would the command: Python then keeps it ignored,
+    as it should for a background job, and a Ctrl-C test could not test anything.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def evolve(tmp_path, *args, domain_offset=10, timeout=240, check=True):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(domain_offset)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
@@ -105,7 +115,7 @@ def test_ctrl_c_stops_children_and_leaves_a_resumable_checkpoint(tmp_path):
     cmd = [sys.executable, "-m", "evolution_manager.evolve", "--output-dir", str(tmp_path),
            *TINY, "--generations", "200", "--name", "stopped"]
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=as_at_a_terminal)
     checkpoints = tmp_path / "stopped" / "checkpoints"
     deadline = time.monotonic() + 120
     while not (checkpoints.exists() and len(list(checkpoints.iterdir())) >= 2):
@@ -159,7 +169,7 @@ def test_ctrl_c_is_the_commands_own_not_rclpys():
     env = dict(os.environ, PYTHONPATH=str(ROOT), ROS_DOMAIN_ID=str(domain_for(12)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=120, preexec_fn=as_at_a_terminal)
     assert done.stdout.split() == ["True", "True"], done.stdout + done.stderr
 
 
@@ -261,7 +271,7 @@ def test_ctrl_c_stops_the_in_process_backend_at_once(tmp_path):
            "--backend", "inprocess", "--population", "12", "--workers", "2", "--no-render",
            "--quiet", "--generations", "500", "--max-steps", "10000", "--name", "slow"]
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=as_at_a_terminal)
     checkpoints = tmp_path / "slow" / "checkpoints"
     deadline = time.monotonic() + 120
     # gen-0000 is on disk before the pool starts: wait for the pool's processes too.
