@@ -152,24 +152,23 @@ class Population:
         says which genome it was and after how many evaluations.  A reporter's
         ``end_generation`` returning True also ends the run.  With a goal and
         ``config.restart_generations`` = R, an attempt that has not met it in R
-        generations is replaced by a fresh initial population (:meth:`restart`), and
+        generations is replaced by a fresh initial population (:meth:`_restart`), and
         with ``config.restart_stall_generations`` = S, so is one whose best fitness
         has not improved in S generations.
         """
         threshold = (self.config.fitness_threshold if fitness_threshold is CONFIG_THRESHOLD
                      else fitness_threshold)
         hooks = ReporterSet(reporters)
+        has_goal = threshold is not None or is_solution is not None
         for _ in range(generations):
             hooks.start_generation(self)
             started = time.perf_counter()
             stats = self.evaluate_generation(evaluator)
             hooks.post_evaluate(self, stats)
             self.solution = self._find_solution(threshold, is_solution)
-            has_goal = threshold is not None or is_solution is not None
-            if self.solution is None and has_goal and self._restart_due():
-                self.restart(stats, started)
-            elif self.solution is None:
-                self.reproduce_generation(stats, started)
+            if self.solution is None:
+                restart = has_goal and self._restart_due()
+                self.reproduce_generation(stats, started, restart=restart)
             else:
                 stats["wall_time"] = time.perf_counter() - started
             stop = hooks.end_generation(self, stats)
@@ -222,10 +221,18 @@ class Population:
                 "archive_size": len(self.novelty.behaviours), "archive_added": added,
                 "archive_threshold": self.novelty.threshold}
 
-    def reproduce_generation(self, stats: dict, started: float) -> None:
-        """Reproduce into the next generation and speciate it; completes ``stats``."""
+    def reproduce_generation(self, stats: dict, started: float, restart: bool = False) -> None:
+        """Reproduce into the next generation and speciate it; completes ``stats``.
+
+        With ``restart`` the next generation is a new attempt instead (:meth:`_restart`;
+        the row says ``restarted: true``).
+        """
         evolve_start = time.perf_counter()
-        self._evolve()
+        if restart:
+            self._restart()
+            stats["restarted"] = True
+        else:
+            self._evolve()
         end = time.perf_counter()
         stats["evolve_time"] = end - evolve_start
         stats["wall_time"] = end - started
@@ -237,7 +244,7 @@ class Population:
         stalled = stall is not None and self.generation - self.attempt_improved >= stall
         return too_old or stalled
 
-    def restart(self, stats: dict, started: float) -> None:
+    def _restart(self) -> None:
         """Begin a new attempt: the next generation is a fresh initial population.
 
         Why: a run's fate is mostly decided by its first generations' draws (a
@@ -247,9 +254,8 @@ class Population:
         species keys and the random generators run on, so a restarted run is still
         one seeded, resumable run; what measured the old attempt's progress goes
         (species, the stall record, the novelty archive).  ``best_genome`` stays the
-        best of the whole run.  Completes ``stats`` (``restarted``: True).
+        best of the whole run.
         """
-        evolve_start = time.perf_counter()
         self.generation += 1
         self.attempt_start = self.attempt_improved = self.generation
         self.attempt_best = float("-inf")
@@ -260,8 +266,6 @@ class Population:
         self.species_set = SpeciesSet(self.config.compatibility_threshold)
         self.species_set.next_key = species_key
         self._seed_population()
-        end = time.perf_counter()
-        stats.update(restarted=True, evolve_time=end - evolve_start, wall_time=end - started)
 
     def _find_solution(self, threshold: float | None,
                        is_solution: Callable[[Genome], bool] | None) -> Optional[Solution]:
