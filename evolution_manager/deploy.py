@@ -93,13 +93,15 @@ def sim_settings_parameters(genome) -> dict:
 def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: float = 600.0,
                       max_steps: int | None = None, bag: Path | None = None,
                       markers_hz: float = 0.0, start_timeout_s: float = 60.0,
-                      mode: str = "lockstep") -> tuple:
+                      mode: str = "lockstep", keep_logs: Path | None = None) -> tuple:
     """One episode on a fresh sim/brain pair: (the sim's summary, bag counts).
 
     ``mode`` is the sim's: lockstep (the evolution's exact episode) or realtime.
 
     With ``bag`` the episode's topics are recorded there (counts: topic -> messages
     written; empty without a bag); ``markers_hz`` > 0 has the sim publish markers.
+    If the episode fails (DeployError), the two nodes' logs are copied to ``keep_logs``
+    (when given) and the error says where: the pair runs in a temporary folder.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -120,27 +122,46 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            recorder = EpisodeRecorder(node, namespace, keys,
-                                       recorded_settings(genome).sim.control_hz, markers_hz)
-            summary = _one_episode(node, executor, namespace, (timeout_s, start_timeout_s),
-                                   pair, recorder)
-            return summary, (recorder.write(bag) if bag is not None else {})
-        finally:
-            pair.stop()
-            executor.shutdown()
-            node.destroy_node()
-            rclpy.shutdown()
+            try:
+                recorder = EpisodeRecorder(node, namespace, keys,
+                                           recorded_settings(genome).sim.control_hz, markers_hz)
+                summary = _one_episode(node, executor, namespace,
+                                       (timeout_s, start_timeout_s), pair, recorder)
+                return summary, (recorder.write(bag) if bag is not None else {})
+            finally:
+                pair.stop()   # before the logs are copied: they are complete only then
+                executor.shutdown()
+                node.destroy_node()
+                rclpy.shutdown()
+        except DeployError as exc:
+            if keep_logs is None:
+                raise
+            raise DeployError(f"{exc}; the nodes' logs: {_copy_logs(Path(tmp), keep_logs)}") \
+                from None
+
+
+def _copy_logs(log_dir: Path, to: Path) -> str:
+    """Copy the pair's node logs from ``log_dir`` to the folder ``to``; say where they are."""
+    import shutil
+    try:
+        to.mkdir(parents=True, exist_ok=True)
+        copied = [shutil.copy(log, to / log.name) for log in sorted(log_dir.glob("*.log"))]
+    except OSError as exc:
+        return f"not kept ({to}: {exc.strerror or exc})"
+    return ", ".join(map(str, copied)) or f"none written (the pair left no log in {log_dir})"
 
 
 def _start_pair(namespace: str, genome_path: Path, params_file: Path, log_dir: Path,
                 mode: str = "lockstep"):
     pair = WorkerPair(namespace, log_dir=log_dir)   # logs: why a node died, if one does
     pair.processes = [
+        # One episode: the nodes log at info, so kept logs tell where the pair was.
         pair._spawn(node_command("biped_sim.node", namespace,
                                  {"mode": mode, "autostart": False},
-                                 ["--params-file", str(params_file)]), "sim"),
+                                 ["--params-file", str(params_file)], log_level="info"), "sim"),
         pair._spawn(node_command("neat_brain.node", namespace,
-                                 {"genome_file": str(Path(genome_path).resolve())}), "brain"),
+                                 {"genome_file": str(Path(genome_path).resolve())},
+                                 log_level="info"), "brain"),
     ]
     return pair
 
@@ -384,7 +405,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deploy", description=__doc__.split("\n\n")[0])
     parser.add_argument("--genome", type=Path, help="champion JSON (default: the shipped walker)")
     parser.add_argument("--out", type=Path, default=Path("runs/deploy"),
-                        help="where walk.gif goes")
+                        help="where walk.gif goes (and, if the episode fails, the nodes' "
+                             "logs, in logs/)")
     parser.add_argument("--max-steps", type=int, help="cap the episode (default: as evolved)")
     parser.add_argument("--render-steps", type=int, default=1200, help="steps rendered to the GIF")
     parser.add_argument("--no-render", action="store_true")
@@ -475,7 +497,7 @@ def deploy(args, genome_path: Path, genome) -> None:
         genome_path, max_steps=args.max_steps, bag=args.bag,
         markers_hz=args.markers_hz if args.bag is not None else 0.0,
         timeout_s=args.timeout, start_timeout_s=args.start_timeout,
-        mode="realtime" if args.realtime else "lockstep")
+        mode="realtime" if args.realtime else "lockstep", keep_logs=args.out / "logs")
     report(summary, genome, args.max_steps)
     if args.bag is not None:
         print(f"[deploy] wrote {args.bag} (rosbag2, MCAP): "

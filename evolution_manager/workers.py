@@ -64,11 +64,12 @@ def child_environment(secret: bytes | None = None) -> dict:
 
 
 def node_command(module: str, namespace: str, parameters: dict | None = None,
-                 extra_ros_args: list[str] | None = None) -> list[str]:
+                 extra_ros_args: list[str] | None = None, log_level: str = "warn") -> list[str]:
+    """Give the command line of one node; a pool's nodes log warnings only (many episodes)."""
     cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={namespace}"]
     for name, value in (parameters or {}).items():
         cmd += ["-p", f"{name}:={_param_literal(value)}"]
-    cmd += ["--log-level", "warn"] + (extra_ros_args or [])
+    cmd += ["--log-level", log_level] + (extra_ros_args or [])
     return cmd
 
 

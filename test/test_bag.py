@@ -189,12 +189,21 @@ def test_without_rosbags_bag_says_what_to_install(tmp_path):
     assert_one_clear_line(done, 2, "pip install rosbags")
 
 
-def test_a_sim_that_does_not_answer_is_one_line():
-    """Discovery off: the sim and brain run, but nothing can reach them."""
-    done = deploy("--no-render", "--max-steps", "10", "--start-timeout", "5",
-                  discovery="OFF", domain_offset=71)
-    assert_one_clear_line(done, 1, "did not answer within 5 s",
-                          "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF")
+def test_a_sim_that_does_not_answer_is_one_line_and_its_logs_are_kept(tmp_path):
+    """Discovery off: the sim and brain run, but nothing can reach them.
+
+    The pair ran in a temporary folder: a failed deploy copies the nodes' logs to
+    ``--out``/logs and names them, so a hang seen once can be read afterwards.
+    """
+    done = deploy("--no-render", "--max-steps", "10", "--start-timeout", "15",
+                  "--out", str(tmp_path), discovery="OFF", domain_offset=71)
+    logs = sorted((tmp_path / "logs").glob("*.log"))
+    assert_one_clear_line(done, 1, "did not answer within 15 s",
+                          "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF",
+                          *(f"the nodes' logs: {logs[0]}, {logs[1]}",) if len(logs) == 2 else ())
+    assert [log.name for log in logs] == ["deploy-brain.log", "deploy-sim.log"], done.stderr
+    # The pair logs at info: its start-up lines are there (15 s is long enough to start).
+    assert "sim ready" in logs[1].read_text() and "loaded" in logs[0].read_text(), done.stderr
 
 
 # ------------------------------------------------------------ the recorder's wait

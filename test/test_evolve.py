@@ -188,11 +188,14 @@ def test_deploy_walks_the_champion_through_the_graph_with_its_recorded_distance(
                                                                                 tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(13)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    # deploy's own --timeout comes first: a hung episode then ends in deploy's diagnosis
+    # (each node's last lines) and the nodes' logs kept in tmp_path/logs, shown below.
     done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--genome",
                            str(graph_run / "champion.json"), "--out", str(tmp_path),
-                           "--render-steps", "30"],
-                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stdout + done.stderr
+                           "--render-steps", "30", "--timeout", "180"],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=400)
+    kept = "".join(f"\n--- {log}\n{log.read_text()}" for log in (tmp_path / "logs").glob("*"))
+    assert done.returncode == 0, done.stdout + done.stderr + kept
     assert "(identical)" in done.stdout, done.stdout
     assert (tmp_path / "walk.gif").stat().st_size > 1000
 
