@@ -15,8 +15,10 @@ Physics and scaling: benchmarks/cartpole.py.
 
     .venv/bin/python benchmarks/dpnv.py --runs 20 --test-top 5    # test the 5 best
 
-The best recipe measured (docs/neat.md, "Restarts, 40 seeds": 40 of 40 solved at 36,164
-evaluations on average under the "species or top 5" rule):
+The best recipe measured (docs/neat.md, "Restarts" and "held-out seeds": 59 of 60 seeds
+solved at 34,939 evaluations on average under the "species or top 5" rule; a
+15-generation stall trigger with at most 70, ``restart_stall_generations=15
+restart_generations=70``, is the same within noise, 59 of 60 at 34,030):
 
     .venv/bin/python benchmarks/dpnv.py --runs 40 --test-species --record-top 5 --set \
         add_connection_rate=0.05 compatibility_weight_coefficient=3.0 \
