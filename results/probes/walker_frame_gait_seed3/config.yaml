@@ -133,6 +133,8 @@ neat:
   stagnation_generations: 15
   population_stall_generations: 20
   stall_keep_species: 2
+  restart_generations: null
+  restart_stall_generations: null
   activation_slope: 4.9
   fitness_threshold: null
   invalid_fitness: 0.0
