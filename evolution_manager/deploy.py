@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -142,7 +143,6 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
 
 def _copy_logs(log_dir: Path, to: Path) -> str:
     """Copy the pair's node logs from ``log_dir`` to the folder ``to``; say where they are."""
-    import shutil
     try:
         to.mkdir(parents=True, exist_ok=True)
         copied = [shutil.copy(log, to / log.name) for log in sorted(log_dir.glob("*.log"))]

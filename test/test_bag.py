@@ -197,13 +197,12 @@ def test_a_sim_that_does_not_answer_is_one_line_and_its_logs_are_kept(tmp_path):
     """
     done = deploy("--no-render", "--max-steps", "10", "--start-timeout", "15",
                   "--out", str(tmp_path), discovery="OFF", domain_offset=71)
-    logs = sorted((tmp_path / "logs").glob("*.log"))
+    brain, sim = tmp_path / "logs" / "deploy-brain.log", tmp_path / "logs" / "deploy-sim.log"
     assert_one_clear_line(done, 1, "did not answer within 15 s",
-                          "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF",
-                          *(f"the nodes' logs: {logs[0]}, {logs[1]}",) if len(logs) == 2 else ())
-    assert [log.name for log in logs] == ["deploy-brain.log", "deploy-sim.log"], done.stderr
+                          "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF", f"the nodes' logs: {brain}, {sim}")
+    assert sorted((tmp_path / "logs").iterdir()) == [brain, sim], done.stderr
     # The pair logs at info: its start-up lines are there (15 s is long enough to start).
-    assert "sim ready" in logs[1].read_text() and "loaded" in logs[0].read_text(), done.stderr
+    assert "sim ready" in sim.read_text() and "loaded" in brain.read_text(), done.stderr
 
 
 # ------------------------------------------------------------ the recorder's wait
