@@ -13,7 +13,7 @@ import os
 from biped_sim.episode import BEHAVIOUR_FRAME, EpisodeRunner
 from biped_sim.render import render_episode
 from evolution_manager.run_config import output_map_for, override, run_config_from_dict
-from evolution_manager.worlds import evaluate_in_worlds, world_configs
+from evolution_manager.worlds import draws_vary, evaluate_in_worlds, world_configs
 from msg_config.interface import JOINT_NAMES
 from neat_brain.controller import BrainController
 from neat_brain.evaluators import EvalResult, ProcessPoolEvaluator, SerialEvaluator
@@ -173,17 +173,22 @@ def render_walk(genome: Genome, config, out_dir, max_steps: int) -> dict:
 _WORKER: dict = {}
 
 
-def init_worker(config_data: dict) -> None:
-    """Pool initializer: build each world once per process (reset is cheap)."""
+def init_worker(config_data: dict, generation: int = 0) -> None:
+    """Pool initializer: build each world of ``generation`` once per process (reset is cheap).
+
+    Worlds built before (another configuration or generation) are closed first.
+    """
+    for runner in _WORKER.get("runners", []):
+        runner.close()
     config = run_config_from_dict(config_data, source="worker config")
-    _WORKER["config"] = config
-    _WORKER["runners"] = [make_runner(world) for _name, world in world_configs(config)]
+    _WORKER.update(config=config, generation=generation, runners=[
+        make_runner(world) for _name, world in world_configs(config, generation)])
 
 
 def evaluate_in_worker(genome: Genome) -> EvalResult:
     runners = iter(_WORKER["runners"])   # in world_configs order, as evaluate_in_worlds asks
     return evaluate_in_worlds(_WORKER["config"], [genome], lambda world, genomes: [
-        run_episode(next(runners), genomes[0], world)])[0]
+        run_episode(next(runners), genomes[0], world)], _WORKER["generation"])[0]
 
 
 class InProcessEvaluator:
@@ -191,13 +196,23 @@ class InProcessEvaluator:
 
     def __init__(self, config, workers: int = 0):
         self.workers = workers or os.cpu_count() or 1
-        data = config.to_dict()
+        self.config, self.generation = config, 0
+        self._inner = self._build()
+
+    def _build(self):
+        data = self.config.to_dict()
         if self.workers == 1:
-            init_worker(data)
-            self._inner = SerialEvaluator(evaluate_in_worker)
-        else:
-            self._inner = ProcessPoolEvaluator(evaluate_in_worker, self.workers,
-                                               initializer=init_worker, initargs=(data,))
+            init_worker(data, self.generation)
+            return SerialEvaluator(evaluate_in_worker)
+        return ProcessPoolEvaluator(evaluate_in_worker, self.workers, initializer=init_worker,
+                                    initargs=(data, self.generation))
+
+    def start_generation(self, generation: int) -> None:
+        """Score the next genomes in ``generation``'s worlds (new draws: new worlds)."""
+        if draws_vary(self.config) and generation != self.generation:
+            self.close()
+            self.generation = generation
+            self._inner = self._build()
 
     def evaluate(self, genomes):
         return self._inner.evaluate(genomes)

@@ -6,10 +6,11 @@ and the comms are Dask's; what is ours is one task function and its cache:
 * :func:`episode_task` takes the run's configuration and one genome as JSON
   strings and returns ``[fitness, info]`` as a JSON string.  Nothing of ours
   crosses the wire as a pickle: the task is a module-level function (Dask sends
-  a reference to it) and its arguments and result are plain strings.
-* Each worker process builds its worlds once per configuration (the same
-  :func:`biped_task.init_worker` the process pool runs) and keeps them: the next
-  genome only resets them.
+  a reference to it) and its arguments and result are plain strings (and the
+  generation, an int).
+* Each worker process builds its worlds once per configuration and generation
+  (the same :func:`biped_task.init_worker` the process pool runs) and keeps them:
+  the next genome only resets them.
 * An evaluation depends on the genome and the configuration alone, and runs
   the very functions of the in-process backend, so the results are those of
   ``--backend inprocess`` bit for bit, on any number of workers.  A worker that
@@ -31,19 +32,18 @@ import json
 import os
 
 from evolution_manager import biped_task
+from evolution_manager.worlds import draws_vary
 from neat_brain.evaluators import EvalResult, as_result
 from neat_brain.genome import genome_from_dict, genome_to_dict
 
 _WORLDS_FOR = {"digest": None}   # the configuration the worker's worlds were built for
 
 
-def episode_task(config_json: str, genome_json: str) -> str:
+def episode_task(config_json: str, genome_json: str, generation: int = 0) -> str:
     """Score one genome in this worker: ``[fitness, info]`` as JSON (the worker side)."""
-    digest = hashlib.sha256(config_json.encode("utf-8")).hexdigest()
+    digest = hashlib.sha256(f"{generation} {config_json}".encode("utf-8")).hexdigest()
     if _WORLDS_FOR["digest"] != digest:
-        for runner in biped_task._WORKER.get("runners", []):
-            runner.close()
-        biped_task.init_worker(json.loads(config_json))
+        biped_task.init_worker(json.loads(config_json), generation)
         _WORLDS_FOR["digest"] = digest
     genome = genome_from_dict(json.loads(genome_json), source="<dask task>")
     result = as_result(biped_task.evaluate_in_worker(genome))
@@ -77,9 +77,15 @@ class DaskEvaluator:
             self.client = Client(self.cluster)
             where = f"a local cluster of {count} worker process(es)"
         self.config_json = json.dumps(config.to_dict(), sort_keys=True)
+        self.varies, self.generation = draws_vary(config), 0
         self._batch = 0
         say(f"[evolve] dask backend: {where}, "
             f"{len(self.client.scheduler_info()['workers'])} worker(s) connected")
+
+    def start_generation(self, generation: int) -> None:
+        """Score the next genomes in ``generation``'s worlds (the workers rebuild them)."""
+        if self.varies:
+            self.generation = generation
 
     def evaluate(self, genomes) -> list[EvalResult]:
         if not genomes:
@@ -90,7 +96,7 @@ class DaskEvaluator:
         # result for equal arguments, which is right but hides a lost worker's re-run.
         keys = [f"episode-{self._batch}-{i}" for i in range(len(genomes))]
         futures = self.client.map(episode_task, [self.config_json] * len(genomes), payloads,
-                                  key=keys, pure=False)
+                                  [self.generation] * len(genomes), key=keys, pure=False)
         try:
             answers = self.client.gather(futures)
         finally:

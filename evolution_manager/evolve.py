@@ -134,6 +134,16 @@ class ProgressReporter(Reporter):
         self.say(progress_line(stats, self.generations, self.started, self.first_generation))
 
 
+class GenerationWorlds(Reporter):
+    """Tells the backend each generation before it is scored (``worlds.draws``)."""
+
+    def __init__(self, backend):
+        self.backend = backend
+
+    def start_generation(self, population) -> None:
+        self.backend.start_generation(population.generation)
+
+
 class ThresholdReporter(Reporter):
     """Says when the run's fitness threshold ended it."""
 
@@ -212,12 +222,17 @@ class GraphBackend:
             say(f"[evolve] run id {run_id}: started {count} worker pair(s) (sim + brain, {how}, "
                 f"authenticated) in {', '.join(namespaces)}")
         self.evaluator = GraphEvaluator(self.node, config, namespaces, self.pairs, log=say)
+        self.generation = 0
+
+    def start_generation(self, generation: int) -> None:
+        """Score the next genomes in ``generation``'s worlds (evolution_manager.worlds)."""
+        self.generation = generation
 
     def evaluate(self, genomes):
         def evaluate_in(world, batch):
             self.evaluator.use_world(world)
             return self.evaluator.evaluate(batch)
-        return evaluate_in_worlds(self.config, genomes, evaluate_in)
+        return evaluate_in_worlds(self.config, genomes, evaluate_in, self.generation)
 
     def close(self, abort: bool = False) -> None:
         stop_all(self.pairs)
@@ -349,6 +364,7 @@ def run_generations(run: RunDirectory, population, config: RunConfig, args, say)
         reporters.append(ProgressReporter(config.run.generations, population.generation, say))
     reporters.append(ThresholdReporter(config.run.fitness_threshold, say))
     backend = make_backend(config, args, run, say)
+    reporters.insert(0, GenerationWorlds(backend))
     try:
         population.run(backend, config.run.generations - population.generation, reporters,
                        fitness_threshold=config.run.fitness_threshold)

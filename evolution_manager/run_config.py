@@ -58,7 +58,7 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
                   "sim.late_target_seed": 0, "episode.start_velocity_noise": 0.0,
                   "episode.start_noise_seed": 0, "fitness.energy_weight": 0.0,
                   "worlds.names": [], "worlds.combine": "worst", "worlds.push_velocity": 0.1,
-                  "worlds.late_target_share": 0.03,
+                  "worlds.late_target_share": 0.03, "worlds.draws": "fixed",
                   "fitness.behaviour_seconds": 30, "neat.selection": "fitness",
                   "neat.novelty_neighbours": 15, "neat.novelty_weight": 0.5,
                   "neat.novelty_archive_threshold": 1.0, "neat.novelty_archive_raise_above": 4,
@@ -218,6 +218,8 @@ class FitnessConfig:
 
 
 WORLD_COMBINES = ("worst", "mean")
+# How the seeded worlds (late_targets, push) draw: evolution_manager.worlds.draw_seed.
+WORLD_DRAWS = ("fixed", "per_generation")
 # What each world is: evolution_manager.worlds.world_config.
 WORLDS = ("default", "physics_2x", "friction_low", "friction_high", "latency", "late_targets",
           "push")
@@ -241,6 +243,12 @@ class WorldsConfig:
         0.03, exclusive_minimum=0.0, maximum=0.5,
         doc="the late_targets world: the share of steps, drawn from the run's seed, that act "
             "on the previous step's targets (the realtime mode measured 0.6 %: docs/physics.md)")
+    draws: str = setting(
+        "fixed", choices=WORLD_DRAWS,
+        doc="the seeded worlds' draws (late_targets, push): fixed = from the run's seed, the "
+            "same in every generation (a fixed draw can be learnt); per_generation = new "
+            "ones each generation, from the run's seed and the generation, the same for "
+            "every genome of that generation")
 
     def validate(self, source: str, prefix: str) -> None:
         for index, name in enumerate(self.names):

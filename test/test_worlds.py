@@ -20,11 +20,13 @@ from biped_sim.config import EpisodeConfig, SimConfig
 from biped_sim.episode import EpisodeRunner
 from biped_sim.joint_power import high_frequency_share
 from biped_sim.skeleton import GRAVITY
-from evolution_manager.biped_task import controller_for, make_runner, replay_episode, score_summary
+from evolution_manager.biped_task import (InProcessEvaluator, controller_for, make_runner,
+                                          replay_episode, score_summary)
 from evolution_manager.run_config import (WORLDS, RunConfig, config_digest, load_run_config,
                                           override)
 from evolution_manager.validate import SubstepRecorder, genome_settings
-from evolution_manager.worlds import combine_world_results, world_config, world_configs
+from evolution_manager.worlds import (combine_world_results, draw_seed, draws_vary, world_config,
+                                      world_configs)
 from graph_helpers import domain_for
 from msg_config.config import ConfigError
 from neat_brain.checkpoint import CheckpointMismatch, load_checkpoint
@@ -80,6 +82,58 @@ def test_each_world_is_the_run_with_one_change():
         assert changed == base, name
     assert [n for n, _ in world_configs(config)] == ["default"]
     assert world_configs(config)[0][1] is config
+
+
+def test_per_generation_draws_change_only_the_seeded_worlds_and_only_between_generations():
+    fixed = override(RunConfig(), **{"seed": 7, "worlds.names": list(WORLDS)})
+    varying = override(fixed, **{"worlds.draws": "per_generation"})
+    assert [draw_seed(fixed, g) for g in (0, 1, 50)] == [7, 7, 7]
+    seeds = [draw_seed(varying, g) for g in range(200)]
+    assert len(set(seeds)) == 200 and all(0 <= s < 2**31 - 1 for s in seeds)
+    assert seeds == [draw_seed(varying, g) for g in range(200)]      # a pure function
+    assert draw_seed(override(varying, seed=8), 0) not in seeds[:5]   # another run, others
+    assert not draws_vary(fixed) and draws_vary(varying)
+    assert not draws_vary(override(varying, **{"worlds.names": ["default", "physics_2x"]}))
+    for name in WORLDS:
+        first, later = (world_config(varying, name, g).to_dict() for g in (3, 4))
+        if name == "late_targets":
+            assert first["sim"]["late_target_seed"] != later["sim"]["late_target_seed"]
+            first["sim"]["late_target_seed"] = later["sim"]["late_target_seed"]
+        if name == "push":
+            assert first["episode"]["start_noise_seed"] != later["episode"]["start_noise_seed"]
+            first["episode"]["start_noise_seed"] = later["episode"]["start_noise_seed"]
+        assert first == later, name
+        assert world_config(fixed, name, 3) == world_config(fixed, name, 4) \
+            == world_config(fixed, name), name
+    results = [EvalResult(1.0, {}) for _ in WORLDS]
+    metadata = combine_world_results(varying, results, 9).info["genome_metadata"]
+    assert metadata["world_draw_seed"] == draw_seed(varying, 9)
+    assert "world_draw_seed" not in combine_world_results(fixed, results).info["genome_metadata"]
+
+
+def test_the_in_process_backend_scores_each_generation_in_its_own_draw():
+    """A genome meets generation g's late steps whichever generation the pool saw before."""
+    genome = load_genome(TWO_WORLDS)
+    config = override(genome_settings(genome), **{
+        "worlds.names": ["late_targets"], "worlds.late_target_share": 0.3,
+        "worlds.draws": "per_generation", "episode.max_steps": 300})
+    evaluator = InProcessEvaluator(config, workers=1)
+    try:
+        scores = {}
+        for generation in (0, 1, 0):
+            evaluator.start_generation(generation)
+            result = evaluator.evaluate([genome])[0]
+            scores.setdefault(generation, []).append(result.fitness)
+            assert result.info["genome_metadata"]["world_draw_seed"] == draw_seed(config,
+                                                                                  generation)
+    finally:
+        evaluator.close()
+    alone = {}
+    for g in (0, 1):
+        world = world_config(config, "late_targets", g)
+        alone[g] = score_summary(replay_episode(genome, world), world)
+    assert scores == {0: [alone[0]] * 2, 1: [alone[1]]}
+    assert alone[0] != alone[1]   # two draws, two episodes
 
 
 def test_unknown_or_repeated_worlds_are_refused_naming_the_key(tmp_path):
@@ -319,7 +373,8 @@ def test_new_settings_at_their_defaults_keep_old_checkpoints_resumable():
 def test_runs_over_worlds_are_bit_identical_in_process_and_through_the_graph(tmp_path):
     preset = tmp_path / "worlds.yaml"
     preset.write_text("extends: quick\nfitness:\n  mode: gait\n  energy_weight: 0.1\n"
-                      "worlds:\n  names: [default, physics_2x, latency, push]\n")
+                      "worlds:\n  names: [default, physics_2x, latency, late_targets, push]\n"
+                      "  late_target_share: 0.2\n  draws: per_generation\n")
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(80)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
     common = [sys.executable, "-m", "evolution_manager.evolve", "--output-dir", str(tmp_path),
@@ -338,8 +393,11 @@ def test_runs_over_worlds_are_bit_identical_in_process_and_through_the_graph(tmp
     assert champion.read_text() == (tmp_path / "inproc" / "champion.json").read_text()
     data = json.loads(champion.read_text())
     worlds = data["metadata"]["world_fitness"]
-    assert list(worlds) == ["default", "physics_2x", "latency", "push"]
+    assert list(worlds) == ["default", "physics_2x", "latency", "late_targets", "push"]
     assert data["fitness"] == min(worlds.values())
+    # the draws of the generation it was scored in (each generation has its own)
+    config = load_run_config(tmp_path / "graph" / "config.yaml")
+    assert data["metadata"]["world_draw_seed"] in {draw_seed(config, g) for g in (0, 1)}
     # deploy replays the default world and compares it with that world's score
     done = subprocess.run([sys.executable, "-m", "evolution_manager.deploy", "--no-render",
                            "--genome", str(champion), "--timeout", "240"], env=env, cwd=ROOT,
