@@ -66,7 +66,8 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
                   "brain.min_swing_steps": DEFAULT_MIN_SWING_STEPS, "fitness.flight_weight": 0.0,
                   "fitness.penetration_weight": 0.0, "neat.recurrent_link_share": None,
                   "fitness.chatter_weight": 0.0, "neat.restart_generations": None,
-                  "neat.restart_stall_generations": None}
+                  "neat.restart_stall_generations": None,
+                  "neat.initial_output_self_loops": False}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")

@@ -35,6 +35,10 @@ class NeatConfig:
                           "each made by splitting a link")
     initial_extra_connections_max: int = setting(
         3, minimum=0, doc="'random' start: each genome gets 0..this many extra random links")
+    initial_output_self_loops: bool = setting(
+        False, doc="every output also starts with a link to itself (a drawn weight): a "
+                   "memory of its own last value from generation 0; needs allow_recurrent "
+                   "(not NEAT's start: docs/neat.md, the DPNV study)")
     initial_speciation: str = setting(
         "compatibility", choices=("compatibility", "kmeans"),
         doc="how generation 0 is grouped: compatibility threshold (NEAT) or K-means "
@@ -175,6 +179,10 @@ class NeatConfig:
         if self.threshold_max is not None and self.threshold_max < self.threshold_min:
             raise ConfigError(source, key("threshold_max"),
                               "a value >= threshold_min", self.threshold_max)
+        if self.initial_output_self_loops and not self.allow_recurrent:
+            raise ConfigError(source, key("initial_output_self_loops"),
+                              "false unless allow_recurrent is true (a self-loop is a cycle)",
+                              self.initial_output_self_loops)
         if self.kmeans_species > self.population_size:
             raise ConfigError(source, key("kmeans_species"),
                               f"at most population_size ({self.population_size}) clusters",

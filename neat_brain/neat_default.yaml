@@ -16,6 +16,8 @@ initial_connection_prob: 0.5
 initial_hidden_max: 3
 # 'random' start: each genome gets 0..this many extra random links
 initial_extra_connections_max: 3
+# every output also starts with a link to itself (a drawn weight): a memory of its own last value from generation 0; needs allow_recurrent (not NEAT's start: docs/neat.md, the DPNV study)
+initial_output_self_loops: false
 # how generation 0 is grouped: compatibility threshold (NEAT) or K-means on innovation-aligned gene vectors (the biped paper)
 initial_speciation: compatibility
 # K for the K-means start; 0 means target_species

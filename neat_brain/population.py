@@ -102,6 +102,8 @@ class Population:
     def _initial_genome(self) -> Genome:
         """Minimal: every input and the bias linked to every output (NEAT's start).
 
+        With ``initial_output_self_loops`` every output also links to itself.
+
         Random: a random subset of those links, then hidden nodes made by
         splitting links and extra random links, all through the innovation
         tracker, so equal structures share innovation numbers from the start.
@@ -116,6 +118,8 @@ class Population:
                   if not random_start or self.rng.random() < config.initial_connection_prob]
         if not chosen:
             chosen = [self.rng.choice(pairs)]
+        if config.initial_output_self_loops:
+            chosen += [(o, o) for o in genome.output_ids]
         for in_node, out_node in chosen:
             innovation = self.tracker.link_innovation(in_node, out_node)
             genome.add_connection(ConnectionGene(innovation, in_node, out_node,

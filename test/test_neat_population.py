@@ -78,6 +78,7 @@ def test_default_yaml_holds_every_key_with_defaults():
     ("allow_recurrent: 1\n", "allow_recurrent"),
     ("survival_threshold: 0\n", "survival_threshold"),
     ("population_size: 10\nkmeans_species: 11\n", "kmeans_species"),
+    ("allow_recurrent: false\ninitial_output_self_loops: true\n", "initial_output_self_loops"),
 ])
 def test_bad_config_is_refused_at_load(tmp_path, text, key):
     path = tmp_path / "neat.yaml"
@@ -220,6 +221,24 @@ def test_random_start_with_kmeans_species():
         for c in g.connections.values():
             assert (links.setdefault(c.innovation, (c.in_node, c.out_node))
                     == (c.in_node, c.out_node))
+
+
+def test_outputs_can_start_with_a_self_loop_and_the_default_start_is_unchanged():
+    plain = NeatConfig(population_size=20)
+    looped = plain.replace(initial_output_self_loops=True)
+    before, after = Population(plain, 3, 2, seed=4), Population(looped, 3, 2, seed=4)
+    for g, h in zip(before.genomes, after.genomes):
+        links = {(c.in_node, c.out_node): c for c in g.connections.values()}
+        loops = {(c.in_node, c.out_node): c for c in h.connections.values()}
+        assert set(loops) == set(links) | {(o, o) for o in h.output_ids}
+        assert all(c.enabled for c in loops.values())
+        assert not any(i == o for i, o in links)                 # NEAT's start: none
+    # one innovation per output's loop, shared by the whole population
+    innovations = {c.innovation for h in after.genomes for c in h.connections.values()
+                   if c.in_node == c.out_node}
+    assert len(innovations) == 2
+    assert [genome_to_dict(g) for g in before.genomes] == \
+        [genome_to_dict(g) for g in Population(plain, 3, 2, seed=4).genomes]
 
 
 def test_bad_checkpoint_is_refused(tmp_path):
