@@ -15,14 +15,14 @@ Physics and scaling: benchmarks/cartpole.py.
 
     .venv/bin/python benchmarks/dpnv.py --runs 20 --test-top 5    # test the 5 best
 
-The best recipe measured (docs/neat.md, "Restarts" and "held-out seeds": 59 of 60 seeds
-solved at 34,939 evaluations on average under the "species or top 5" rule; a
-15-generation stall trigger with at most 70, ``restart_stall_generations=15
-restart_generations=70``, is the same within noise, 59 of 60 at 34,030):
+The best recipe measured (docs/neat.md, "What a failing run lacks"): outputs that start
+with a self-loop, no restarts; 76 of 77 seeds solved at 27,071 evaluations on average
+under the "species or top 5" rule (seeds 40-59, held out: 20 of 20 at 29,930), against
+the paper's 20 of 20 at 33,184:
 
     .venv/bin/python benchmarks/dpnv.py --runs 40 --test-species --record-top 5 --set \
         add_connection_rate=0.05 compatibility_weight_coefficient=3.0 \
-        compatibility_threshold=4.0 recurrent_link_share=0.2 restart_generations=45
+        compatibility_threshold=4.0 recurrent_link_share=0.2 initial_output_self_loops=true
 
 Evaluations are ``Population.solution.evaluations`` (fitness evaluations, genomes
 scored one by one, up to the solution); the generalisation and 100,000-step tests
