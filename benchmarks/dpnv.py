@@ -16,13 +16,15 @@ Physics and scaling: benchmarks/cartpole.py.
     .venv/bin/python benchmarks/dpnv.py --runs 20 --test-top 5    # test the 5 best
 
 The best recipe measured (docs/neat.md, "What a failing run lacks"): outputs that start
-with a self-loop, no restarts; 76 of 77 seeds solved at 27,071 evaluations on average
-under the "species or top 5" rule (seeds 40-59, held out: 20 of 20 at 29,930), against
-the paper's 20 of 20 at 33,184:
+with a self-loop and a restart of an attempt unsolved after 100 generations; 77 of 77
+seeds solved at 28,252 evaluations on average under the "species or top 5" rule (76 of
+77 at 27,071 without the restart; held-out seeds 40-59: 20 of 20 at 29,930), against the
+paper's 20 of 20 at 33,184:
 
     .venv/bin/python benchmarks/dpnv.py --runs 40 --test-species --record-top 5 --set \
         add_connection_rate=0.05 compatibility_weight_coefficient=3.0 \
-        compatibility_threshold=4.0 recurrent_link_share=0.2 initial_output_self_loops=true
+        compatibility_threshold=4.0 recurrent_link_share=0.2 \
+        initial_output_self_loops=true restart_generations=100
 
 Evaluations are ``Population.solution.evaluations`` (fitness evaluations, genomes
 scored one by one, up to the solution); the generalisation and 100,000-step tests
