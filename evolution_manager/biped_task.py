@@ -13,7 +13,7 @@ import os
 from biped_sim.episode import BEHAVIOUR_FRAME, EpisodeRunner
 from biped_sim.render import render_episode
 from evolution_manager.run_config import output_map_for, override, run_config_from_dict
-from evolution_manager.worlds import draws_vary, evaluate_in_worlds, world_configs
+from evolution_manager.worlds import evaluate_in_worlds, world_configs, worlds_generation
 from msg_config.interface import JOINT_NAMES
 from neat_brain.controller import BrainController
 from neat_brain.evaluators import EvalResult, ProcessPoolEvaluator, SerialEvaluator
@@ -209,7 +209,8 @@ class InProcessEvaluator:
 
     def start_generation(self, generation: int) -> None:
         """Score the next genomes in ``generation``'s worlds (new draws: new worlds)."""
-        if draws_vary(self.config) and generation != self.generation:
+        generation = worlds_generation(self.config, generation)
+        if generation != self.generation:
             self.close()
             self.generation = generation
             self._inner = self._build()

@@ -32,7 +32,7 @@ import json
 import os
 
 from evolution_manager import biped_task
-from evolution_manager.worlds import draws_vary
+from evolution_manager.worlds import worlds_generation
 from neat_brain.evaluators import EvalResult, as_result
 from neat_brain.genome import genome_from_dict, genome_to_dict
 
@@ -77,15 +77,14 @@ class DaskEvaluator:
             self.client = Client(self.cluster)
             where = f"a local cluster of {count} worker process(es)"
         self.config_json = json.dumps(config.to_dict(), sort_keys=True)
-        self.varies, self.generation = draws_vary(config), 0
+        self.config, self.generation = config, 0
         self._batch = 0
         say(f"[evolve] dask backend: {where}, "
             f"{len(self.client.scheduler_info()['workers'])} worker(s) connected")
 
     def start_generation(self, generation: int) -> None:
         """Score the next genomes in ``generation``'s worlds (the workers rebuild them)."""
-        if self.varies:
-            self.generation = generation
+        self.generation = worlds_generation(self.config, generation)
 
     def evaluate(self, genomes) -> list[EvalResult]:
         if not genomes:

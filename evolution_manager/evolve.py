@@ -32,7 +32,7 @@ from evolution_manager.run_config import (BACKENDS, DEFAULT_PRESET, RunConfig, c
 from evolution_manager.biped_task import InProcessEvaluator
 from evolution_manager.run_dir import RunDirectory, checkpoint_files
 from evolution_manager.workers import WorkerPair, new_run_id, run_namespaces, stop_all
-from evolution_manager.worlds import evaluate_in_worlds
+from evolution_manager.worlds import evaluate_in_worlds, worlds_generation
 from msg_config.config import ConfigError
 
 
@@ -226,7 +226,7 @@ class GraphBackend:
 
     def start_generation(self, generation: int) -> None:
         """Score the next genomes in ``generation``'s worlds (evolution_manager.worlds)."""
-        self.generation = generation
+        self.generation = worlds_generation(self.config, generation)
 
     def evaluate(self, genomes):
         def evaluate_in(world, batch):

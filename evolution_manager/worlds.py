@@ -44,7 +44,7 @@ from evolution_manager.run_config import WORLDS, RunConfig, override
 from neat_brain.evaluators import EvalResult
 
 __all__ = ["WORLDS", "world_config", "world_configs", "combine_world_results",
-           "evaluate_in_worlds", "draw_seed", "draws_vary"]
+           "evaluate_in_worlds", "draw_seed", "draws_vary", "worlds_generation"]
 FRICTION_CHANGE = 0.10
 SEEDED_WORLDS = ("late_targets", "push")
 # per_generation: seed * PRIME + generation, modulo the largest 31-bit prime (a seed a
@@ -64,6 +64,14 @@ def draws_vary(config: RunConfig) -> bool:
     """Tell whether a genome's worlds change from one generation to the next."""
     return (config.worlds.draws == "per_generation"
             and any(name in SEEDED_WORLDS for name in config.worlds.names))
+
+
+def worlds_generation(config: RunConfig, generation: int) -> int:
+    """Return the generation the worlds depend on: ``generation`` if draws vary, else 0.
+
+    A backend rebuilds or re-configures its worlds when this changes, and only then.
+    """
+    return generation if draws_vary(config) else 0
 
 
 def world_config(config: RunConfig, name: str, generation: int = 0) -> RunConfig:
