@@ -27,8 +27,8 @@ from neat_brain.population import Population
 from neat_brain.reporters import Reporter
 from neat_brain.statistics import StatsError
 from evolution_manager.run_config import (BACKENDS, DEFAULT_PRESET, RunConfig, config_digest,
-                                          load_run_config, override, result_settings,
-                                          save_run_config)
+                                          load_run_config, network_input_names, override,
+                                          result_settings, save_run_config)
 from evolution_manager.biped_task import InProcessEvaluator
 from evolution_manager.run_dir import RunDirectory, checkpoint_files
 from evolution_manager.workers import WorkerPair, new_run_id, run_namespaces, stop_all
@@ -272,7 +272,8 @@ def make_backend(config: RunConfig, args, run: RunDirectory, say):
 
 def initial_population(config: RunConfig, say=print):
     """Random genomes, or another run's last population (``run.init_from``)."""
-    num_inputs = len(config.inputs.names())
+    names = network_input_names(config)
+    num_inputs = len(names)
     if not config.run.init_from:
         return Population(config.neat, num_inputs, 11, config.seed)
     source = Path(config.run.init_from)
@@ -283,7 +284,7 @@ def initial_population(config: RunConfig, say=print):
     if previous.num_inputs != num_inputs or previous.num_outputs != 11:
         raise ConfigError(checkpoint, "run.init_from",
                           f"a population with {num_inputs} inputs and 11 outputs "
-                          f"(inputs: {', '.join(config.inputs.names())})",
+                          f"(inputs: {', '.join(names)})",
                           f"{previous.num_inputs} inputs, {previous.num_outputs} outputs")
     say(f"[evolve] generation 0 = {checkpoint} ({len(previous.genomes)} genomes of its "
         f"generation {previous.generation})")
@@ -340,11 +341,11 @@ def open_run(config: RunConfig, args, say) -> tuple[RunDirectory, Population]:
 
 def check_resumable(population, config: RunConfig, path: Path) -> None:
     """Refuse a checkpoint whose network shape or generation the config cannot continue."""
-    num_inputs = len(config.inputs.names())
-    if population.num_inputs != num_inputs or population.num_outputs != 11:
+    names = network_input_names(config)
+    if population.num_inputs != len(names) or population.num_outputs != 11:
         raise ConfigError(path, "inputs",
-                          f"a population with {num_inputs} inputs and 11 outputs, as config.yaml "
-                          f"gives (inputs: {', '.join(config.inputs.names())})",
+                          f"a population with {len(names)} inputs and 11 outputs, as config.yaml "
+                          f"gives (inputs: {', '.join(names)})",
                           f"{population.num_inputs} inputs, {population.num_outputs} outputs")
     if population.generation > config.run.generations:
         raise ConfigError(path, "run.generations",

@@ -39,7 +39,7 @@ from msg_config.config import (ConfigError, flatten, from_mapping, load_yaml_fil
 from msg_config.files import write_text_atomic
 from msg_config.interface import EXECUTORS
 from neat_brain.controller import DEFAULT_MIN_SWING_STEPS, OutputMap
-from neat_brain.genome import FRAMES, MAX_MIN_SWING_STEPS
+from neat_brain.genome import FRAMES, MAX_MIN_SWING_STEPS, MAX_PHASE_STEPS
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 DEFAULT_PRESET = "quick"
@@ -67,7 +67,7 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
                   "fitness.penetration_weight": 0.0, "neat.recurrent_link_share": None,
                   "fitness.chatter_weight": 0.0, "neat.restart_generations": None,
                   "neat.restart_stall_generations": None,
-                  "neat.initial_output_self_loops": False}
+                  "neat.initial_output_self_loops": False, "brain.phase_steps": 0}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -96,6 +96,18 @@ class BrainConfig:
         DEFAULT_MIN_SWING_STEPS, minimum=1, maximum=MAX_MIN_SWING_STEPS,
         doc="frame stance_swing: control steps the swing foot must be off the ground "
             "before its landing swaps the roles (shorter dips are heel-strike flicker)")
+    phase_steps: int = setting(
+        0, minimum=0, maximum=MAX_PHASE_STEPS,
+        doc="frame stance_swing: N > 0 gives the network one more input, last: "
+            "stance_phase = 2 min(1, n / N) - 1, n the control steps since the last landing "
+            "(a clock the flags start, not a sensor: neat_brain.controller); 0 = none, the "
+            "paper's two flags only")
+
+    def validate(self, source: str, prefix: str) -> None:
+        if self.phase_steps and self.frame != "stance_swing":
+            raise ConfigError(source, _key(prefix, "phase_steps"),
+                              "0 unless frame is stance_swing (the phase counts from the "
+                              "frame's landings)", self.phase_steps)
 
 
 @dataclass(frozen=True)
@@ -316,12 +328,17 @@ def output_map_for(config: RunConfig) -> OutputMap:
     """
     lower, upper = _joint_limits(config.sim.model_file, config.sim.stature,
                                  config.sim.body_mass)
-    frame = (config.brain.frame, config.brain.min_swing_steps)
+    frame = (config.brain.frame, config.brain.min_swing_steps, config.brain.phase_steps)
     if config.brain.output_map == "limits":
         return OutputMap(lower, upper, *frame)
     margin = config.brain.output_margin
     width = upper - lower
     return OutputMap(lower - margin * width, upper + margin * width, *frame)
+
+
+def network_input_names(config: RunConfig) -> list[str]:
+    """Name the network's inputs: the sensors' (``inputs``), then those the frame adds."""
+    return [*config.inputs.names(), *output_map_for(config).added_input_names()]
 
 
 @functools.lru_cache(maxsize=8)

@@ -17,6 +17,16 @@ its flag turns +1 after at least ``min_swing_steps`` steps at -1 (shorter dips a
 heel-strike flicker).  The left leg is the stance leg at the start.  The frame is a
 one-bit memory of the flags' history that a network could evolve for itself; it
 adds no sensor.
+
+With ``phase_steps`` N > 0 the frame also gives the network one more input, last:
+``stance_phase`` = 2 min(1, n / N) - 1, n being the control steps since the roles
+last swapped (since the last landing; the start counts as one).  It runs from -1
+at a landing to +1 N steps later and stays there.  Between landings the flags are
+constant, so without it a network's targets settle within a few steps and the gait
+is a passive fall between landings; with it the targets can move through a stance
+(push off late, retract the swing leg).  It is a clock started by the flags, not a
+sensor: a function of the flags' history and the brain's own step count (one
+update per control step), which the frame already keeps.
 """
 
 from __future__ import annotations
@@ -28,6 +38,8 @@ from neat_brain.genome import FRAMES, Genome
 from neat_brain.network import RecurrentNetwork
 
 DEFAULT_MIN_SWING_STEPS = 6        # 100 ms at 60 Hz control
+# The inputs a frame adds after the sensors' (phase_steps > 0): their names.
+PHASE_INPUT_NAMES = ("stance_phase",)
 
 
 def mirrored_joints(names=JOINT_NAMES) -> list[int]:
@@ -53,7 +65,7 @@ class OutputMap:
     """``target = lower + y * (upper - lower)`` per joint, y in (0, 1)."""
 
     def __init__(self, lower, upper, frame: str = "sides",
-                 min_swing_steps: int = DEFAULT_MIN_SWING_STEPS):
+                 min_swing_steps: int = DEFAULT_MIN_SWING_STEPS, phase_steps: int = 0):
         self.lower = np.array(lower, dtype=np.float64).reshape(-1)
         self.upper = np.array(upper, dtype=np.float64).reshape(-1)
         if frame not in FRAMES:
@@ -61,7 +73,10 @@ class OutputMap:
                              f"got {frame!r}")
         if frame != "sides" and self.lower.size != len(JOINT_NAMES):
             raise ValueError(f"output map: frame {frame} needs {len(JOINT_NAMES)} joints")
+        if phase_steps and frame != "stance_swing":
+            raise ValueError("output map: phase_steps needs the stance_swing frame")
         self.frame, self.min_swing_steps = frame, int(min_swing_steps)
+        self.phase_steps = int(phase_steps)
         if self.lower.shape != self.upper.shape:
             raise ValueError(f"output map: lower has {self.lower.size} values, "
                              f"upper {self.upper.size}")
@@ -87,6 +102,8 @@ class OutputMap:
         data = {"lower": [float(v) for v in self.lower], "upper": [float(v) for v in self.upper]}
         if self.frame != "sides":
             data["frame"] = {"kind": self.frame, "min_swing_steps": self.min_swing_steps}
+            if self.phase_steps:   # written only when used: earlier files stay as they were
+                data["frame"]["phase_steps"] = self.phase_steps
         return data
 
     @classmethod
@@ -94,11 +111,18 @@ class OutputMap:
         """Build the map from its genome JSON form."""
         frame = data.get("frame") or {"kind": "sides"}
         return cls(data["lower"], data["upper"], frame["kind"],
-                   frame.get("min_swing_steps", DEFAULT_MIN_SWING_STEPS))
+                   frame.get("min_swing_steps", DEFAULT_MIN_SWING_STEPS),
+                   frame.get("phase_steps", 0))
 
     def make_frame(self) -> "StanceSwingFrame | None":
         """Return the network's frame state (None for ``sides``: nothing to translate)."""
-        return StanceSwingFrame(self.min_swing_steps) if self.frame == "stance_swing" else None
+        if self.frame != "stance_swing":
+            return None
+        return StanceSwingFrame(self.min_swing_steps, self.phase_steps)
+
+    def added_input_names(self) -> tuple[str, ...]:
+        """Name the network inputs the frame adds after the sensors' (none without a phase)."""
+        return PHASE_INPUT_NAMES if self.phase_steps else ()
 
     def __len__(self) -> int:
         """Return the number of joints mapped."""
@@ -114,8 +138,9 @@ class StanceSwingFrame:
 
     MIRROR = mirrored_joints()
 
-    def __init__(self, min_swing_steps: int = DEFAULT_MIN_SWING_STEPS):
+    def __init__(self, min_swing_steps: int = DEFAULT_MIN_SWING_STEPS, phase_steps: int = 0):
         self.min_swing_steps = min_swing_steps
+        self.phase_steps = phase_steps
         self.reset()
 
     def reset(self) -> None:
@@ -123,6 +148,7 @@ class StanceSwingFrame:
         self.stance_is_right = False
         self.swing_off_steps = 0
         self.swaps = 0                  # landings that swapped the roles, this episode
+        self.steps_since_swap = 0       # the phase clock (the start counts as a landing)
 
     def inputs(self, inputs) -> list[float]:
         """Update the roles from this step's flags; the inputs in stance/swing order."""
@@ -134,9 +160,13 @@ class StanceSwingFrame:
             if self.swing_off_steps >= self.min_swing_steps:   # the swing foot landed
                 self.stance_is_right = not self.stance_is_right
                 self.swaps += 1
+                self.steps_since_swap = 0
             self.swing_off_steps = 0
         if self.stance_is_right:
             values[0], values[1] = values[1], values[0]
+        if self.phase_steps:
+            values.append(2.0 * min(1.0, self.steps_since_swap / self.phase_steps) - 1.0)
+        self.steps_since_swap += 1
         return values
 
     def outputs(self, outputs) -> np.ndarray:
@@ -160,6 +190,12 @@ class BrainController:
         self.output_map = output_map
         self.network = RecurrentNetwork.from_genome(genome)
         self.frame = output_map.make_frame()
+        added = len(output_map.added_input_names())
+        if genome.num_inputs < added:
+            raise ValueError(f"output map's frame adds {added} input(s) but the genome has "
+                             f"{genome.num_inputs}")
+        # What the sim must send: the network's inputs less those the frame adds.
+        self.sensor_inputs = genome.num_inputs - added
 
     @classmethod
     def from_genome(cls, genome: Genome, source: str = "genome") -> "BrainController":

@@ -478,14 +478,21 @@ def _read_output_map(check: _Checker, data: Any, num_outputs: int) -> dict:
 # The network's frames (neat_brain.controller says what each means).
 FRAMES = ("sides", "stance_swing")
 MAX_MIN_SWING_STEPS = 600
+MAX_PHASE_STEPS = 600            # the stance_swing frame's phase clock: 10 s at 60 Hz
 
 
 def _read_frame(check: _Checker, data: Any) -> dict:
     check.mapping(data, "'output_map.frame'")
-    check.known_keys(data, ("kind", "min_swing_steps"), "'output_map.frame'")
+    check.known_keys(data, ("kind", "min_swing_steps", "phase_steps"), "'output_map.frame'")
     if data.get("kind") not in FRAMES:
         check.fail(f"output_map.frame 'kind' must be one of {', '.join(FRAMES)}, "
                    f"got {_short(data.get('kind'))}")
     steps = check.integer(data, "min_swing_steps", minimum=1, where="output_map.frame ",
                           maximum=MAX_MIN_SWING_STEPS)
-    return {"kind": data["kind"], "min_swing_steps": steps}
+    frame = {"kind": data["kind"], "min_swing_steps": steps}
+    if "phase_steps" in data:
+        if data["kind"] != "stance_swing":
+            check.fail("output_map.frame 'phase_steps' needs the kind 'stance_swing'")
+        frame["phase_steps"] = check.integer(data, "phase_steps", minimum=1,
+                                             where="output_map.frame ", maximum=MAX_PHASE_STEPS)
+    return frame

@@ -71,13 +71,19 @@ def params_file_for(genome_file: str) -> str:
     return str(path.with_name(f"{path.stem}.params.yaml"))
 
 
-def input_mismatch_message(genome, got: int, genome_file: str = "") -> str:
-    """Explain, once, why observations of the wrong length are ignored and what to run."""
+def input_mismatch_message(genome, got: int, genome_file: str = "",
+                           wanted: int | None = None) -> str:
+    """Explain, once, why observations of the wrong length are ignored and what to run.
+
+    ``wanted``: the values the sim must send (BrainController.sensor_inputs: the
+    network's inputs less those its frame adds); the genome's inputs if not given.
+    """
+    wanted = genome.num_inputs if wanted is None else wanted
     names = (genome.metadata.get("input_names")
-             or [f"input {i}" for i in range(genome.num_inputs)])
+             or [f"input {i}" for i in range(wanted)])
     params = params_file_for(genome_file) if genome_file else "<genome>.params.yaml"
     found = Path(params).is_file()
-    text = (f"genome {genome.key} needs {genome.num_inputs} inputs ({', '.join(names)}) but the "
+    text = (f"genome {genome.key} needs {wanted} inputs ({', '.join(names)}) but the "
             f"sim sends {got}: it was started without the settings this genome was evolved "
             f"with (its metadata.sim_settings). Start the sim with them: ros2 run biped_sim sim "
             f"--ros-args --params-file {params}")
@@ -192,10 +198,10 @@ class BrainNode(Node):
         if self.last_answer is not None and label and label == self.last_answer[0]:
             self.pub_targets.publish(self.last_answer[1])  # a re-sent observation
             return ""
-        if len(msg.data) != self.controller.genome.num_inputs:
+        if len(msg.data) != self.controller.sensor_inputs:
             self._wrong_length(len(msg.data))
             return "wrong_length"
-        if ros_contract.check_array(msg, self.controller.genome.num_inputs):
+        if ros_contract.check_array(msg, self.controller.sensor_inputs):
             return "malformed"
         tag = ros_contract.array_step(msg)
         if secret is not None and not self._in_sequence(label, tag):
@@ -236,8 +242,8 @@ class BrainNode(Node):
     def _wrong_length(self, got: int) -> None:
         if not self.told_mismatch:
             self.told_mismatch = True
-            self.get_logger().error(input_mismatch_message(self.controller.genome, got,
-                                                           self.genome_file))
+            self.get_logger().error(input_mismatch_message(
+                self.controller.genome, got, self.genome_file, self.controller.sensor_inputs))
 
 
 def main(args=None) -> int:

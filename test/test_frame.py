@@ -23,7 +23,8 @@ if str(ROOT) not in sys.path:
 
 from evolution_manager.biped_task import (controller_for, genome_payload,  # noqa: E402
                                           make_runner, replay_episode)
-from evolution_manager.run_config import load_run_config, output_map_for, override  # noqa: E402
+from evolution_manager.run_config import (load_run_config, network_input_names,  # noqa: E402
+                                          output_map_for, override)
 from msg_config.config import ConfigError  # noqa: E402
 from msg_config.interface import JOINT_NAMES  # noqa: E402
 from neat_brain.controller import (BrainController, OutputMap, StanceSwingFrame,  # noqa: E402
@@ -128,3 +129,82 @@ def test_an_episode_in_the_frame_swaps_roles_deterministically():
         sides = runner.run(controller_for(genome, override(config, **{"brain.frame": "sides"})))
     assert sides.to_dict() != first
     assert replay_episode(genome, config) == first
+
+
+def test_the_phase_clock_runs_from_each_landing_and_only_when_asked():
+    frame = StanceSwingFrame(min_swing_steps=2, phase_steps=4)
+    phases = []
+    # (left, right): the right foot swings 3 steps and lands at step 4 (the roles swap).
+    for flags in [(DOWN, DOWN), (DOWN, UP), (DOWN, UP), (DOWN, UP), (DOWN, DOWN),
+                  (UP, DOWN), (UP, DOWN), (UP, DOWN), (UP, DOWN), (UP, DOWN), (UP, DOWN)]:
+        values = frame.inputs([*flags, 0.25])
+        assert values[2] == 0.25                  # the sensors' extras keep their place
+        phases.append(values[-1])
+    # 2 min(1, n / 4) - 1 with n the steps since the start, then since the landing at step 4.
+    assert phases == [-1.0, -0.5, 0.0, 0.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.0, 1.0]
+    assert len(StanceSwingFrame(min_swing_steps=2).inputs([DOWN, UP])) == 2   # no clock
+    frame.reset()
+    assert frame.inputs([DOWN, DOWN])[-1] == -1.0
+
+
+def test_a_clocked_genome_wants_two_flags_and_sees_three_inputs():
+    config = stance_swing(**{"brain.min_swing_steps": 1, "brain.phase_steps": 3})
+    assert network_input_names(config) == ["left_foot", "right_foot", "stance_phase"]
+    assert network_input_names(stance_swing()) == ["left_foot", "right_foot"]
+    genome = fully_connected(1, 3, 11, lambda source, target: 0.1 * (source + 1) - 0.03 * target)
+    controller = controller_for(genome, config)
+    assert controller.sensor_inputs == 2
+    network, output_map = RecurrentNetwork.from_genome(genome), output_map_for(config)
+    mirror = mirrored_joints()
+    # Landings at steps 2 (right) and 4 (left), then the right foot swings 3 steps.
+    flags = [(DOWN, DOWN), (DOWN, UP), (DOWN, DOWN), (UP, DOWN), (DOWN, DOWN),
+             (DOWN, UP), (DOWN, UP), (DOWN, UP)]
+    stance_right = [False, False, True, True, False, False, False, False]
+    steps_since_landing = [0, 1, 0, 1, 0, 1, 2, 3]
+    for (left, right), is_right, n in zip(flags, stance_right, steps_since_landing):
+        ordered = [right, left] if is_right else [left, right]
+        outputs = np.asarray(network.step([*ordered, 2.0 * min(1.0, n / 3) - 1.0]))
+        expected = output_map(outputs[mirror] if is_right else outputs)
+        assert controller([left, right]).tolist() == expected.tolist()
+        assert controller.frame.stance_is_right == is_right
+    # A map whose frame adds more inputs than the genome has is refused, not half-run.
+    with pytest.raises(ValueError, match="adds 1 input"):
+        BrainController(fully_connected(2, 0, 11, lambda *_: 0.1), output_map)
+
+
+def test_the_phase_travels_in_the_genome_file_and_hostile_phases_are_refused():
+    genome = fully_connected(1, 3, 11, lambda *_: 0.2)
+    data = genome_payload(genome, stance_swing(**{"brain.phase_steps": 45}))
+    assert data["output_map"]["frame"] == {"kind": "stance_swing", "min_swing_steps": 6,
+                                           "phase_steps": 45}
+    assert data["metadata"]["input_names"] == ["left_foot", "right_foot"]   # the sensors
+    loaded = genome_from_dict(json.loads(json.dumps(data)), source="file")
+    assert BrainController.from_genome(loaded).frame.phase_steps == 45
+    assert genome_to_dict(loaded)["output_map"] == data["output_map"]
+    for frame, problem in [({"kind": "stance_swing", "min_swing_steps": 6, "phase_steps": 0},
+                            ">= 1"),
+                           ({"kind": "stance_swing", "min_swing_steps": 6, "phase_steps": 601},
+                            "<= 600"),
+                           ({"kind": "stance_swing", "min_swing_steps": 6, "phase_steps": 2.5},
+                            "integer"),
+                           ({"kind": "sides", "min_swing_steps": 6, "phase_steps": 5},
+                            "needs the kind")]:
+        bad = json.loads(json.dumps(data))
+        bad["output_map"]["frame"] = frame
+        with pytest.raises(GenomeFormatError, match=problem):
+            genome_from_dict(bad, source="hostile.json")
+    with pytest.raises(ConfigError, match="brain.phase_steps"):
+        override(load_run_config("walker_flags"), **{"brain.phase_steps": 45})
+    with pytest.raises(ValueError, match="phase_steps needs"):
+        OutputMap([0.0] * 11, [1.0] * 11, "sides", 6, 5)
+
+
+def test_a_clocked_genome_names_its_sensors_to_the_user_and_its_clock_in_pictures():
+    from neat_brain.node import input_mismatch_message
+    from neat_brain.pictures.network import node_labels
+    genome = genome_from_dict(genome_payload(fully_connected(7, 3, 11, lambda *_: 0.2),
+                                             stance_swing(**{"brain.phase_steps": 60})))
+    wanted = BrainController.from_genome(genome).sensor_inputs
+    text = input_mismatch_message(genome, 3, "walker.json", wanted)
+    assert "needs 2 inputs (left_foot, right_foot) but the sim sends 3" in text
+    assert node_labels(genome).inputs == ["left_foot", "right_foot", "stance_phase"]

@@ -379,3 +379,24 @@ def test_the_stance_swing_frame_travels_to_the_brain_and_gives_the_same_bits(gra
         evaluator.config = CONFIG
     assert all(same(a, b) for a, b in zip(results, expected)), (results, expected)
     assert all(same(a, b) for a, b in zip(results_airborne, expected_airborne))
+
+
+def test_a_phase_clock_genome_takes_two_flags_over_the_graph_and_gives_the_same_bits(graph):
+    """brain.phase_steps: the sim sends the two flags, the brain adds the clock as in process."""
+    config = override(CONFIG, **{"brain.frame": "stance_swing", "brain.min_swing_steps": 2,
+                                 "brain.phase_steps": 5})
+    rng = random.Random(4)
+    genomes = [fully_connected(4, 3, 11, lambda *_: rng.gauss(0, 1.5))]
+    expected = InProcessEvaluator(config, workers=1).evaluate(genomes)
+    unclocked = [genomes[0].copy()]
+    for connection in unclocked[0].connections.values():
+        if connection.in_node == 2:   # the clock's links off: the same genome without a clock
+            connection.weight = 0.0
+    assert not same(expected[0], InProcessEvaluator(config, workers=1).evaluate(unclocked)[0])
+    evaluator = graph["evaluator"]
+    try:
+        evaluator.config = config      # only the genomes' payload changes: no sim setting
+        results = evaluator.evaluate(genomes)
+    finally:
+        evaluator.config = CONFIG
+    assert same(results[0], expected[0]), (results, expected)

@@ -20,6 +20,7 @@ from typing import Any, Mapping, Sequence
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
+from neat_brain.controller import PHASE_INPUT_NAMES
 from neat_brain.genome import Genome, GenomeFormatError, genome_from_dict, load_genome
 from neat_brain.graph import layers as graph_layers
 from neat_brain.pictures.canvas import new_figure, save_png
@@ -96,10 +97,18 @@ def as_genome(genome: Any) -> Genome:
 def node_labels(genome: Genome, input_names: Sequence[str] | None = None,
                 output_names: Sequence[str] | None = None) -> Labels:
     """Given names, else the genome's recorded ones, else ``input_<i>`` / ``output_<i>``."""
-    return Labels(_names(input_names, genome.metadata.get("input_names"),
-                         genome.num_inputs, "input"),
+    return Labels(_names(input_names, _recorded_input_names(genome), genome.num_inputs, "input"),
                   _names(output_names, genome.metadata.get("output_names"),
                          genome.num_outputs, "output"))
+
+
+def _recorded_input_names(genome: Genome) -> Any:
+    """Give the sensors' names the genome records, then those its frame adds (a clock)."""
+    recorded = genome.metadata.get("input_names")
+    frame = (genome.output_map or {}).get("frame") or {}
+    if isinstance(recorded, (list, tuple)) and frame.get("phase_steps"):
+        return [*recorded, *PHASE_INPUT_NAMES]
+    return recorded
 
 
 def _names(given: Sequence[str] | None, recorded: Any, count: int, kind: str) -> list[str]:
