@@ -296,3 +296,47 @@ def test_the_unrolled_law_gives_the_reference_loops_bits(model, kind):
                      *zip(fast._activation, slow._activation), *zip(fast._active, slow._active)]
         for a, b in pairs:
             assert [x.hex() for x in a] == [x.hex() for x in b], step
+
+
+def hanging_hip_swing(start_deg: float, end_deg: float, knee_deg: float) -> float:
+    """Seconds a hanging leg's hip takes to cover 90 % of a step of its target (default sim).
+
+    The trunk is held 1.6 m up by stiff velocity motors on the planar root (the
+    feet hang clear of the ground); the left hip settles at ``start_deg`` for 2 s,
+    then its target jumps to ``end_deg`` with the knee's to ``knee_deg``.
+    """
+    import pybullet as p
+    from biped_sim.skeleton import Skeleton
+    sim = SimConfig()
+    skeleton = Skeleton(sim)
+    try:
+        muscles = make_muscles(sim.muscle_model, skeleton.model, skeleton.dt)
+        cid, robot = skeleton.client, skeleton.robot
+        for joint, height in zip(skeleton.root_ids, (0.0, 1.6, 0.0)):
+            p.resetJointState(robot, joint, height, 0.0, physicsClientId=cid)
+            p.setJointMotorControl2(robot, joint, p.VELOCITY_CONTROL, targetVelocity=0.0,
+                                    force=1e6, physicsClientId=cid)
+        skeleton.refresh()
+        hip, knee = JOINT_NAMES.index("left_hip"), JOINT_NAMES.index("left_knee")
+        targets = np.zeros(N)
+        targets[hip] = math.radians(start_deg)
+        for _ in range(2 * sim.control_hz):
+            skeleton.step(muscles, targets)
+        start = float(skeleton.q[hip])
+        targets[hip], targets[knee] = math.radians(end_deg), math.radians(knee_deg)
+        mark = start + 0.9 * (math.radians(end_deg) - start)
+        for step in range(1, sim.control_hz + 1):
+            skeleton.step(muscles, targets)
+            if (skeleton.q[hip] - mark) * (end_deg - start_deg) >= 0.0:
+                return step / sim.control_hz
+        return math.inf
+    finally:
+        skeleton.close()
+
+
+@pytest.mark.parametrize("start, end, knee", [(-20, 30, 60), (30, -20, 0)])
+def test_the_muscles_swing_a_hanging_leg_faster_than_a_human_swing_phase(start, end, knee):
+    # A human swing phase at 1.3 m/s lasts about 0.4 s.  The hip muscles move a leg
+    # through 50 degrees in 0.22 s forward (knee bent) and 0.23 s back (measured on
+    # 2026-12-24): cadence is not capped by muscle speed, only by the controller.
+    assert hanging_hip_swing(start, end, knee) <= 0.3
