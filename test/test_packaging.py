@@ -48,9 +48,11 @@ def test_launch_file_starts_the_installed_names_with_the_genomes_sim_settings(mo
     sections = {prefix: section_from_parameters(cls, prefix, params)
                 for prefix, cls in (("sim", SimConfig), ("episode", EpisodeConfig),
                                     ("inputs", InputsConfig))}
+    from neat_brain.controller import BrainController
     from neat_brain.genome import load_genome
     champion = load_genome(ROOT / "neat_brain" / "champions" / "walker.json")
-    assert len(sections["inputs"].names()) == champion.num_inputs
+    # the sim sends the sensors; the brain adds what its frame computes (a phase clock)
+    assert len(sections["inputs"].names()) == BrainController.from_genome(champion).sensor_inputs
     assert not any(name.startswith("fitness") for name in params)
 
 

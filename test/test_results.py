@@ -28,12 +28,13 @@ ROWS = [(table.parent.name, row) for table in sorted(RESULTS.glob("*/table.json"
 
 
 # the experiment and seed whose champion is neat_brain/champions/walker.json
-SHIPPED = ("walker_frame_gait", 3)
+SHIPPED = ("walker_frame_phase_gait", 3)
 
 
 def test_every_experiment_has_a_table():
     assert {"paper_exp1", "paper_exp2", "walker", "walker_long", "paper_exp1_v2",
-            "paper_exp2_v2", "walker_frame", "walker_frame_gait"} <= {name for name, _ in ROWS}
+            "paper_exp2_v2", "walker_frame", "walker_frame_gait",
+            "walker_frame_phase_gait"} <= {name for name, _ in ROWS}
 
 
 @pytest.mark.parametrize("experiment, row", ROWS,
@@ -60,7 +61,7 @@ def test_a_judged_champion_keeps_its_verdict_and_report(experiment, row):
 
 
 def test_the_shipped_walker_is_a_committed_champion_with_its_row():
-    """neat_brain/champions/walker.json is results/walker_frame_gait's champion (same genome)."""
+    """neat_brain/champions/walker.json is results/walker_frame_phase_gait's champion."""
     shipped = json.loads((ROOT / "neat_brain" / "champions" / "walker.json").read_text())
     committed = json.loads((RESULTS / SHIPPED[0] / f"seed{SHIPPED[1]}" / "champion.json")
                            .read_text())

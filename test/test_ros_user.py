@@ -30,6 +30,7 @@ from evolution_manager.workers import (WorkerPair, sim_params_text,  # noqa: E40
                                        write_sim_params)
 from graph_helpers import V1_WALKER, private_context, small_weight_genomes  # noqa: E402
 from msg_config import ros as ros_contract  # noqa: E402
+from neat_brain.controller import BrainController  # noqa: E402
 from neat_brain.genome import load_genome  # noqa: E402
 from neat_brain.node import BrainNode  # noqa: E402
 
@@ -189,7 +190,9 @@ def test_the_champion_walks_on_a_sim_started_with_its_params_file(graph):
     labels = {m.layout.dim[0].label for m in inputs}
     # (a slow reader may miss steps in between: keep-last history, like any subscriber)
     steps = {f"lockstep:{episode}:{k}" for k in range(30)}
-    assert all(len(m.data) == load_genome(CHAMPION).num_inputs for m in inputs)
+    # what the sim sends: the genome's inputs less those its frame computes (a phase clock)
+    sensed = BrainController.from_genome(load_genome(CHAMPION)).sensor_inputs
+    assert all(len(m.data) == sensed for m in inputs)
     assert {f"lockstep:{episode}:0", f"lockstep:{episode}:29"} <= labels <= steps
     assert {m.layout.dim[0].label for m in targets} <= steps
     ended = f"episode {episode} ended by max_steps after 30 steps"
