@@ -71,14 +71,13 @@ def params_file_for(genome_file: str) -> str:
     return str(path.with_name(f"{path.stem}.params.yaml"))
 
 
-def input_mismatch_message(genome, got: int, genome_file: str = "",
-                           wanted: int | None = None) -> str:
+def input_mismatch_message(controller: BrainController, got: int, genome_file: str = "") -> str:
     """Explain, once, why observations of the wrong length are ignored and what to run.
 
-    ``wanted``: the values the sim must send (BrainController.sensor_inputs: the
-    network's inputs less those its frame adds); the genome's inputs if not given.
+    The sim must send ``controller.sensor_inputs`` values: the network's inputs less
+    those its frame computes (a phase clock).
     """
-    wanted = genome.num_inputs if wanted is None else wanted
+    genome, wanted = controller.genome, controller.sensor_inputs
     names = (genome.metadata.get("input_names")
              or [f"input {i}" for i in range(wanted)])
     params = params_file_for(genome_file) if genome_file else "<genome>.params.yaml"
@@ -242,8 +241,8 @@ class BrainNode(Node):
     def _wrong_length(self, got: int) -> None:
         if not self.told_mismatch:
             self.told_mismatch = True
-            self.get_logger().error(input_mismatch_message(
-                self.controller.genome, got, self.genome_file, self.controller.sensor_inputs))
+            self.get_logger().error(input_mismatch_message(self.controller, got,
+                                                           self.genome_file))
 
 
 def main(args=None) -> int:

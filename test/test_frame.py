@@ -204,7 +204,6 @@ def test_a_clocked_genome_names_its_sensors_to_the_user_and_its_clock_in_picture
     from neat_brain.pictures.network import node_labels
     genome = genome_from_dict(genome_payload(fully_connected(7, 3, 11, lambda *_: 0.2),
                                              stance_swing(**{"brain.phase_steps": 60})))
-    wanted = BrainController.from_genome(genome).sensor_inputs
-    text = input_mismatch_message(genome, 3, "walker.json", wanted)
+    text = input_mismatch_message(BrainController.from_genome(genome), 3, "walker.json")
     assert "needs 2 inputs (left_foot, right_foot) but the sim sends 3" in text
     assert node_labels(genome).inputs == ["left_foot", "right_foot", "stance_phase"]

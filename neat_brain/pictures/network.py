@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
-from neat_brain.controller import PHASE_INPUT_NAMES
+from neat_brain.controller import OutputMap
 from neat_brain.genome import Genome, GenomeFormatError, genome_from_dict, load_genome
 from neat_brain.graph import layers as graph_layers
 from neat_brain.pictures.canvas import new_figure, save_png
@@ -105,9 +105,8 @@ def node_labels(genome: Genome, input_names: Sequence[str] | None = None,
 def _recorded_input_names(genome: Genome) -> Any:
     """Give the sensors' names the genome records, then those its frame adds (a clock)."""
     recorded = genome.metadata.get("input_names")
-    frame = (genome.output_map or {}).get("frame") or {}
-    if isinstance(recorded, (list, tuple)) and frame.get("phase_steps"):
-        return [*recorded, *PHASE_INPUT_NAMES]
+    if isinstance(recorded, (list, tuple)) and genome.output_map is not None:
+        return [*recorded, *OutputMap.from_dict(genome.output_map).added_input_names()]
     return recorded
 
 
