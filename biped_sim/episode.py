@@ -17,10 +17,11 @@ the joints.  Every result also reports the muscles' positive mechanical work (J,
 summed over every physics substep) and the body weight, for the cost of transport,
 how many substeps touched the ground and how many of those sank deeper than
 ``skeleton.DEEP_CONTACT_M`` (hard landings: the validity report's penetration limit),
-the share of the joint power above 30 Hz (chatter: ``joint_power``, the report's
-measure), and a behaviour record for novelty search: once a second the centre of mass
-relative to the start and each foot's share of that second on the ground
-(``BEHAVIOUR_FRAME``).
+in how many substeps the ground carried at most ``skeleton.FLIGHT_LOAD_SHARE`` of the
+body's weight (flight: the report's measure), the share of the joint power above 30 Hz
+(chatter: ``joint_power``, the report's measure), and a behaviour record for novelty
+search: once a second the centre of mass relative to the start and each foot's share
+of that second on the ground (``BEHAVIOUR_FRAME``).
 """
 
 from __future__ import annotations
@@ -81,6 +82,10 @@ class EpisodeResult:
     flight_steps: int = 0           # control steps with both foot flags -1 (neither foot down)
     touching_substeps: int = 0      # physics substeps with a body in the ground
     deep_contact_substeps: int = 0  # ... deeper than skeleton.DEEP_CONTACT_M (5 mm)
+    substeps: int = 0               # physics substeps taken
+    # ... with the ground carrying at most skeleton.FLIGHT_LOAD_SHARE of the body's weight
+    # (the validity report's flight)
+    unloaded_substeps: int = 0
     # share of the joint-power variance above 30 Hz, every substep (joint_power: chatter)
     high_frequency_share: float = 0.0
     # One frame (BEHAVIOUR_FRAME) per second, flat, the last frame over the last part second:
@@ -244,6 +249,8 @@ class EpisodeRunner:
             body_weight=self.skeleton.total_mass * GRAVITY, flight_steps=self._flight_steps,
             touching_substeps=self.skeleton.touching_substeps,
             deep_contact_substeps=self.skeleton.deep_substeps,
+            substeps=self.skeleton.substeps_taken,
+            unloaded_substeps=self.skeleton.unloaded_substeps,
             high_frequency_share=high_frequency_share(self.skeleton.power_log.powers(),
                                                       self.skeleton.dt)[0],
             behaviour=tuple(self._frames))

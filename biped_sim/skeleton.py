@@ -42,6 +42,10 @@ GRAVITY = 9.81
 # "ground penetration"), and ``fitness.penetration_weight`` scores the share of deep
 # contacts, so both use this one limit.
 DEEP_CONTACT_M = 0.005
+# A physics substep is in flight when the ground carries at most this share of the body's
+# weight.  The validity report's flight share is the share of such substeps, and
+# ``fitness.flight_measure: load`` scores the same count, so both use this one limit.
+FLIGHT_LOAD_SHARE = 0.05
 
 # Collision filter bits.
 GROUND_BIT = 1
@@ -168,6 +172,11 @@ def deepest_penetration(points) -> float | None:
     return -nearest if nearest <= 0.0 else None
 
 
+def vertical_normal_force(point) -> float:
+    """Return the vertical part (N) of a contact point's normal force (fields 9 and 7)."""
+    return point[9] * abs(point[7][2])
+
+
 def _add_normal_forces(load: dict[int, float], points) -> None:
     """Add each contact point's normal force (PyBullet's field 9, N) to its link's total."""
     for pt in points:
@@ -256,6 +265,7 @@ class Skeleton:
         self.link_of = dict(zip(BODY_NAMES, self.body_links))
         self.masses = self.model.mass.copy()
         self.total_mass = float(self.masses.sum())
+        self._flight_floor = FLIGHT_LOAD_SHARE * self.total_mass * GRAVITY   # N
 
     def _disable_motors(self) -> None:
         # Default velocity motors would otherwise hold every joint, root included.
@@ -344,6 +354,8 @@ class Skeleton:
         self.positive_work = 0.0      # J: the muscles' positive work since the last restore
         self.touching_substeps = 0    # substeps with a body in the ground since then
         self.deep_substeps = 0        # ... whose deepest contact was deeper than DEEP_CONTACT_M
+        self.substeps_taken = 0       # physics substeps since then
+        self.unloaded_substeps = 0    # ... with at most FLIGHT_LOAD_SHARE of the weight carried
         self.power_log.clear()        # the joint powers of every substep since then
 
     def push(self, joint_velocities) -> None:
@@ -395,7 +407,7 @@ class Skeleton:
             if observer is not None:
                 observer(self, forces)
             points = self.ground_contact_points()
-            self._count_contact(points)
+            self._count_substep(points)
             if every_substep and k + 1 < self.substeps:
                 touched |= {pt[3] for pt in points}
                 if sense_load:
@@ -411,7 +423,12 @@ class Skeleton:
         """Return the skeleton's contact points with the ground now (PyBullet's tuples)."""
         return p.getContactPoints(self.robot, self.plane, physicsClientId=self.client)
 
-    def _count_contact(self, points) -> None:
+    def _count_substep(self, points) -> None:
+        self.substeps_taken += 1
+        carried = 0.0
+        for point in points:
+            carried += vertical_normal_force(point)
+        self.unloaded_substeps += carried <= self._flight_floor
         deepest = deepest_penetration(points)
         if deepest is not None:
             self.touching_substeps += 1

@@ -77,8 +77,8 @@ def gait_fitness(summary: dict, config) -> float:
     beyond speed_cap * time survived is not counted.  With an energy weight w,
     w * positive_work / (m g) is taken off (a gait of cost of transport c over
     distance d loses w c d).  With a flight weight v the score is multiplied by
-    max(0, 1 - v * flight_steps / steps): a walk keeps it all, a gait with flight
-    phases loses in proportion to them.  With a penetration weight u it is also
+    max(0, 1 - v * flight share) (:func:`flight_share`): a walk keeps it all, a gait
+    with flight phases loses in proportion to them.  With a penetration weight u it is also
     multiplied by max(0, 1 - u * deep_contact_substeps / touching_substeps): the
     share of the substeps on the ground that sank deeper than the validity report's
     limit (hard landings the report fails at 1 %).  With a chatter weight c it is
@@ -98,14 +98,26 @@ def gait_fitness(summary: dict, config) -> float:
     if fit.energy_weight > 0.0:
         score -= fit.energy_weight * energy_height(summary)
     if fit.flight_weight > 0.0:
-        share = int(summary["flight_steps"]) / max(int(summary["steps"]), 1)
-        score *= max(0.0, 1.0 - fit.flight_weight * share)
+        score *= max(0.0, 1.0 - fit.flight_weight * flight_share(summary, fit.flight_measure))
     if fit.penetration_weight > 0.0:
         share = int(summary["deep_contact_substeps"]) / max(int(summary["touching_substeps"]), 1)
         score *= max(0.0, 1.0 - fit.penetration_weight * share)
     if fit.chatter_weight > 0.0:
         score *= max(0.0, 1.0 - fit.chatter_weight * float(summary["high_frequency_share"]))
     return max(score, config.episode.fitness_eps)
+
+
+def flight_share(summary: dict, measure: str) -> float:
+    """Share of the episode in flight: ``fitness.flight_measure`` says which count.
+
+    flags: control steps with both foot flags -1.  load: physics substeps whose ground
+    carried at most ``FLIGHT_LOAD_SHARE`` of the body's weight, the validity report's
+    flight share (a flag averages a foot's load over the control step, so a bounce
+    within a step reads as support, and the flags' share runs below the report's).
+    """
+    if measure == "load":
+        return int(summary["unloaded_substeps"]) / max(int(summary["substeps"]), 1)
+    return int(summary["flight_steps"]) / max(int(summary["steps"]), 1)
 
 
 def energy_height(summary: dict) -> float:

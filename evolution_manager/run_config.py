@@ -67,7 +67,8 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
                   "fitness.penetration_weight": 0.0, "neat.recurrent_link_share": None,
                   "fitness.chatter_weight": 0.0, "neat.restart_generations": None,
                   "neat.restart_stall_generations": None,
-                  "neat.initial_output_self_loops": False, "brain.phase_steps": 0}
+                  "neat.initial_output_self_loops": False, "brain.phase_steps": 0,
+                  "fitness.flight_measure": "flags"}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -176,6 +177,10 @@ class GraphSettings:
                               self.namespace_prefix)
 
 
+# What fitness.flight_weight's flight share counts: evolution_manager.biped_task.flight_share.
+FLIGHT_MEASURES = ("flags", "load")
+
+
 @dataclass(frozen=True)
 class FitnessConfig:
     mode: str = setting(
@@ -209,6 +214,14 @@ class FitnessConfig:
             "the flight share being the share of control steps with both foot flags -1 "
             "(walking has none; a jog, a hop or a bounce after each impact has some); "
             "0 = no flight term")
+    flight_measure: str = setting(
+        "flags", choices=FLIGHT_MEASURES,
+        doc="gait mode: what flight_weight's flight share is: flags, the share of control "
+            "steps with both foot flags -1 (a flag reads a foot's load averaged over the "
+            "control step, so a bounce within one counts as support); load, the share of "
+            "physics substeps whose ground carries at most 5 % of the body's weight "
+            "(biped_sim.skeleton.FLIGHT_LOAD_SHARE), the validity report's flight share and "
+            "the walk goal's measure")
     penetration_weight: float = setting(
         0.0, minimum=0.0,
         doc="gait mode: the score is multiplied by max(0, 1 - penetration_weight * deep "

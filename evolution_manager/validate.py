@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from biped_sim.joint_power import CHATTER_CUTOFF_HZ, high_frequency_share
-from biped_sim.skeleton import DEEP_CONTACT_M, GRAVITY, deepest_penetration
+from biped_sim.skeleton import (DEEP_CONTACT_M, FLIGHT_LOAD_SHARE, GRAVITY, deepest_penetration,
+                                vertical_normal_force)
 from evolution_manager.biped_task import (carries_settings, controller_for, make_runner,
                                           recorded_settings)
 from evolution_manager.run_config import (RunConfig, merge_mappings, override, preset_path,
@@ -42,7 +43,9 @@ from neat_brain.genome import load_genome
 class Thresholds:
     """Pass marks of the verdict (docs/physics.md says why each is what it is)."""
 
-    load_share: float = 0.05            # a foot is loaded above this share of body weight
+    # a foot is loaded above this share of body weight, and the body in flight at most at
+    # it (fitness.flight_measure load counts the same substeps: one limit)
+    load_share: float = FLIGHT_LOAD_SHARE
     variant_tolerance: float = 0.10     # distance and steps within 10 % of the default run
     min_distance_scale: float = 1.0     # m: shorter distances count as 1 m (and have no COT)
     support_tolerance: float = 0.02     # |vertical impulse not from the ground| / (m g T)
@@ -74,7 +77,7 @@ class SubstepRecorder:
         total, load = 0.0, [0.0, 0.0]
         points = skeleton.ground_contact_points()
         for point in points:
-            force = point[9] * abs(point[7][2])   # normal force, vertical part
+            force = vertical_normal_force(point)
             total += force
             if point[3] in self.feet:
                 load[self.feet.index(point[3])] += force

@@ -379,6 +379,8 @@ def test_the_stance_swing_frame_travels_to_the_brain_and_gives_the_same_bits(gra
         evaluator.config = CONFIG
     assert all(same(a, b) for a, b in zip(results, expected)), (results, expected)
     assert all(same(a, b) for a, b in zip(results_airborne, expected_airborne))
+    assert all(a.info["unloaded_substeps"] == b.info["unloaded_substeps"] > 0
+               for a, b in zip(results_airborne, expected_airborne))   # flight_measure load
 
 
 def test_a_phase_clock_genome_takes_two_flags_over_the_graph_and_gives_the_same_bits(graph):

@@ -24,7 +24,7 @@ from evolution_manager.biped_task import (InProcessEvaluator, controller_for, ma
                                           replay_episode, score_summary)
 from evolution_manager.run_config import (WORLDS, RunConfig, config_digest, load_run_config,
                                           override)
-from evolution_manager.validate import SubstepRecorder, genome_settings
+from evolution_manager.validate import SubstepRecorder, Thresholds, genome_settings
 from evolution_manager.worlds import (combine_world_results, draw_seed, draws_vary, world_config,
                                       world_configs)
 from graph_helpers import domain_for
@@ -293,6 +293,28 @@ def test_flight_steps_count_the_control_steps_with_both_flags_off():
     result, _, _ = run_capped(FIRST_V2_WALKER, 300,
                               lambda obs: both_off.append(bool((obs.flags < 0).all())))
     assert result.steps == 300 and result.flight_steps == sum(both_off) > 0
+
+
+def test_unloaded_substeps_are_the_validity_reports_flight_and_more_than_the_flags_see():
+    # fitness.flight_measure load scores the report's own count, substep by substep
+    result, recorder, config = run_capped(FIRST_V2_WALKER, 300)
+    weight = np.asarray(recorder.force) / (result.body_weight)
+    assert result.substeps == 300 * config.sim.substeps == len(weight)
+    assert result.unloaded_substeps == int((weight <= Thresholds().load_share).sum()) > 0
+    assert result.to_dict()["unloaded_substeps"] == result.unloaded_substeps
+    # a flag averages a foot's load over its control step: bounces within one read as support
+    assert result.unloaded_substeps / result.substeps > result.flight_steps / result.steps
+
+
+def test_the_flight_measure_picks_the_count_the_flight_term_scores():
+    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
+               "flight_steps": 0, "substeps": 9600, "unloaded_substeps": 960}   # 10 % by load
+    gait = override(RunConfig(), **{"fitness.mode": "gait"})
+    flags = override(gait, **{"fitness.flight_weight": 5.0})
+    load = override(flags, **{"fitness.flight_measure": "load"})
+    assert score_summary(summary, flags) == score_summary(summary, gait)
+    assert score_summary(summary, load) == pytest.approx(0.5 * score_summary(summary, gait))
+    assert score_summary({**summary, "flight_steps": 60}, load) == score_summary(summary, load)
 
 
 # ------------------------------------------------------- penetration term
