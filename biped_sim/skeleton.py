@@ -172,9 +172,12 @@ def deepest_penetration(points) -> float | None:
     return -nearest if nearest <= 0.0 else None
 
 
-def vertical_normal_force(point) -> float:
-    """Return the vertical part (N) of a contact point's normal force (fields 9 and 7)."""
-    return point[9] * abs(point[7][2])
+def vertical_ground_force(points) -> float:
+    """Return the vertical part (N) of the points' normal forces together (fields 9 and 7)."""
+    total = 0.0
+    for pt in points:
+        total += pt[9] * abs(pt[7][2])
+    return total
 
 
 def _add_normal_forces(load: dict[int, float], points) -> None:
@@ -425,10 +428,7 @@ class Skeleton:
 
     def _count_substep(self, points) -> None:
         self.substeps_taken += 1
-        carried = 0.0
-        for point in points:
-            carried += vertical_normal_force(point)
-        self.unloaded_substeps += carried <= self._flight_floor
+        self.unloaded_substeps += vertical_ground_force(points) <= self._flight_floor
         deepest = deepest_penetration(points)
         if deepest is not None:
             self.touching_substeps += 1

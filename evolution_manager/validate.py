@@ -29,7 +29,7 @@ import numpy as np
 
 from biped_sim.joint_power import CHATTER_CUTOFF_HZ, high_frequency_share
 from biped_sim.skeleton import (DEEP_CONTACT_M, FLIGHT_LOAD_SHARE, GRAVITY, deepest_penetration,
-                                vertical_normal_force)
+                                vertical_ground_force)
 from evolution_manager.biped_task import (carries_settings, controller_for, make_runner,
                                           recorded_settings)
 from evolution_manager.run_config import (RunConfig, merge_mappings, override, preset_path,
@@ -74,13 +74,10 @@ class SubstepRecorder:
         Joint power is the skeleton's own log (``Skeleton.power_log``), the one the
         episode summary's ``high_frequency_share`` is computed from.
         """
-        total, load = 0.0, [0.0, 0.0]
         points = skeleton.ground_contact_points()
-        for point in points:
-            force = vertical_normal_force(point)
-            total += force
-            if point[3] in self.feet:
-                load[self.feet.index(point[3])] += force
+        total = vertical_ground_force(points)
+        load = [vertical_ground_force([pt for pt in points if pt[3] == foot])
+                for foot in self.feet]
         deepest = deepest_penetration(points)
         touching = deepest is not None
         deepest = deepest or 0.0
