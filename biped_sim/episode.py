@@ -249,7 +249,7 @@ class EpisodeRunner:
             body_weight=self.skeleton.total_mass * GRAVITY, flight_steps=self._flight_steps,
             touching_substeps=self.skeleton.touching_substeps,
             deep_contact_substeps=self.skeleton.deep_substeps,
-            substeps=self.skeleton.substeps_taken,
+            substeps=self.step_count * self.skeleton.substeps,
             unloaded_substeps=self.skeleton.unloaded_substeps,
             high_frequency_share=high_frequency_share(self.skeleton.power_log.powers(),
                                                       self.skeleton.dt)[0],

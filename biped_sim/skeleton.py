@@ -357,8 +357,7 @@ class Skeleton:
         self.positive_work = 0.0      # J: the muscles' positive work since the last restore
         self.touching_substeps = 0    # substeps with a body in the ground since then
         self.deep_substeps = 0        # ... whose deepest contact was deeper than DEEP_CONTACT_M
-        self.substeps_taken = 0       # physics substeps since then
-        self.unloaded_substeps = 0    # ... with at most FLIGHT_LOAD_SHARE of the weight carried
+        self.unloaded_substeps = 0    # substeps with <= FLIGHT_LOAD_SHARE of the weight carried
         self.power_log.clear()        # the joint powers of every substep since then
 
     def push(self, joint_velocities) -> None:
@@ -427,7 +426,6 @@ class Skeleton:
         return p.getContactPoints(self.robot, self.plane, physicsClientId=self.client)
 
     def _count_substep(self, points) -> None:
-        self.substeps_taken += 1
         self.unloaded_substeps += vertical_ground_force(points) <= self._flight_floor
         deepest = deepest_penetration(points)
         if deepest is not None:

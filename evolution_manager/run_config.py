@@ -211,8 +211,8 @@ class FitnessConfig:
     flight_weight: float = setting(
         0.0, minimum=0.0,
         doc="gait mode: the score is multiplied by max(0, 1 - flight_weight * flight share), "
-            "the flight share being the share of control steps with both foot flags -1 "
-            "(walking has none; a jog, a hop or a bounce after each impact has some); "
+            "the flight share being what flight_measure counts (walking has none; a jog, "
+            "a hop or a bounce after each impact has some); "
             "0 = no flight term")
     flight_measure: str = setting(
         "flags", choices=FLIGHT_MEASURES,
