@@ -193,7 +193,7 @@ class GraphEvaluator:
             if self._fatal:
                 raise WorkerFailure(self._fatal)
             if give_up is not None and time.monotonic() > give_up:
-                states = ", ".join(f"{w.namespace} {w.state}" for w in self.workers)
+                states = ", ".join(self._describe(w) for w in self.workers)
                 raise WorkerFailure(f"the evaluation did not finish within {timeout_s} s "
                                     f"({states})")
             for worker in self.workers:
@@ -202,6 +202,16 @@ class GraphEvaluator:
         keys = set(SUMMARY_REJECT_COUNTS) | set(self.counts)
         self.last_counts = {k: self.counts[k] - before[k] for k in sorted(keys)}
         return results  # type: ignore[return-value]
+
+    @staticmethod
+    def _describe(worker: _Worker) -> str:
+        """Where a worker is, for an error: its state, and in an episode the last step heard."""
+        where = f"{worker.namespace} {worker.state}"
+        if worker.state == "running":
+            where += f" episode {worker.episode_id}, last step heard {worker.progress_step}"
+        elif worker.awaiting[0]:
+            where += f", waiting for the {worker.awaiting[0]}'s ack"
+        return where
 
     def _poll(self, worker: _Worker, payloads, attempts) -> None:
         now = time.monotonic()
