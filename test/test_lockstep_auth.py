@@ -273,12 +273,13 @@ class Hijacker:
                           intruder.subscribe(namespace, "target_angles", self.on_answer)]
 
     def ready(self) -> bool:
-        """Both ways matched: the pair hears the forgeries and the hijacker hears the pair.
+        """Both ways matched: the pair and the manager hear the forgeries, the hijacker the pair.
 
         (Matching only the pair's readers let a quick evaluation end before the hijacker
         heard its first observation: no attack at all, on a loaded machine.)
         """
-        return (all(p.get_subscription_count() for p in (self.targets, self.inputs))
+        return (all(p.get_subscription_count()
+                    for p in (self.targets, self.inputs, self.summaries))
                 and all(s.get_publisher_count() for s in self.listening))
 
     def on_answer(self, msg) -> None:
