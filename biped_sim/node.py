@@ -358,15 +358,20 @@ class SimNode(Node):
             self.start_episode("by auto_reset")
 
     def _resend_pending(self) -> None:
-        """Re-send an observation that waited a whole period; say so once if it waits long."""
-        if self.mode != "lockstep" or not self.active or self.pending_obs is None:
+        """Report progress; re-send an observation that waited a whole period (lockstep).
+
+        Progress (the episode's step on ``biped/status``) goes out in both modes: the
+        deadlines of `evolve` and `deploy` count from the last progress they heard of.
+        """
+        if not self.active or self.pending_obs is None:
             return
         waiting_on = (self.episode_id, self.pending_obs.step)
         if waiting_on != self._waiting_on:   # progress since the last tick: nothing lost
             self._waiting_on, self._resends = waiting_on, 0
-            # The manager's episode deadline counts from the last progress it heard of.
             self.guard.publish_status({"episode_id": self.episode_id,
                                        "step": self.pending_obs.step})
+            return
+        if self.mode != "lockstep":   # realtime steps on its timer: nothing to re-send
             return
         self._resends += 1
         self._publish_observation(self.pending_obs)

@@ -27,6 +27,15 @@ play`` and Foxglove open.  Each message is stamped with the episode's sim time
 (from the start of the recording), so the bag plays at the speed the biped
 moves, not at the speed lockstep computed it.
 
+A pair whose episode stops moving (the sim's status reports its step about
+every 0.5 s while it advances; ``--stall-timeout``, 30 s by default, without a
+new one), or whose sim leaves the reset unanswered, is stopped and a fresh one
+runs the episode again, at most PAIR_ATTEMPTS pairs in all: the episode is
+deterministic, so the second pair's summary is the one the first would have
+sent.  Rare on a loaded machine, but seen: a sample lost for good between two
+processes (the episode's summary, after the sim had ended the episode), which no
+re-send over the same DDS match brings back, while a fresh pair's does.
+
 Ordinary failures (a missing or broken genome file, an output folder that
 cannot be written, a sim/brain pair that does not answer) print one line and
 exit non-zero: 2 for what the command line names, 1 for what happened running.
@@ -61,8 +70,16 @@ ROSBAGS_MISSING = ("--bag needs the rosbags package (it writes rosbag2 files wit
                    "pip install rosbags")
 
 
+PAIR_ATTEMPTS = 3       # sim/brain pairs deploy starts at most for one episode
+STALL_TIMEOUT_S = 30.0  # no progress for this long: the pair is restarted (the evolution's too)
+
+
 class DeployError(Exception):
     """An ordinary failure: one line for the user, no traceback."""
+
+
+class PairStalled(DeployError):
+    """The pair stopped answering while alive: a fresh pair runs the episode again."""
 
 
 def default_genome() -> Path:
@@ -94,18 +111,20 @@ def sim_settings_parameters(genome) -> dict:
 def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: float = 600.0,
                       max_steps: int | None = None, bag: Path | None = None,
                       markers_hz: float = 0.0, start_timeout_s: float = 60.0,
-                      mode: str = "lockstep", keep_logs: Path | None = None) -> tuple:
+                      mode: str = "lockstep", keep_logs: Path | None = None,
+                      stall_timeout_s: float = STALL_TIMEOUT_S) -> tuple:
     """One episode on a fresh sim/brain pair: (the sim's summary, bag counts).
 
     ``mode`` is the sim's: lockstep (the evolution's exact episode) or realtime.
 
     With ``bag`` the episode's topics are recorded there (counts: topic -> messages
     written; empty without a bag); ``markers_hz`` > 0 has the sim publish markers.
-    If the episode fails (DeployError), the two nodes' logs are copied to ``keep_logs``
-    (when given) and the error says where: the pair runs in a temporary folder.
+    A pair that stalls (PairStalled) is replaced, up to PAIR_ATTEMPTS pairs.
+    If the episode fails (DeployError), the nodes' logs (every pair's, in order) are
+    copied to ``keep_logs`` (when given) and the error says where: the pairs run in
+    a temporary folder.
     """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from msg_config import ros as ros_contract
 
     genome = deployable(genome_path)
@@ -115,30 +134,48 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
     if markers_hz > 0:
         params.update({"markers.rate_hz": float(markers_hz), "markers.in_lockstep": True})
     keys = () if bag is None else BAG_TOPICS + (("markers",) if markers_hz > 0 else ())
+    control_hz = recorded_settings(genome).sim.control_hz
+    timeouts = (timeout_s, start_timeout_s, stall_timeout_s)
     with tempfile.TemporaryDirectory() as tmp:
-        pair = _start_pair(namespace, genome_path, write_params_file(Path(tmp) / "sim.yaml",
-                                                                     params), Path(tmp), mode)
+        params_file = write_params_file(Path(tmp) / "sim.yaml", params)
         ros_contract.init_for_command()
-        node = rclpy.create_node("deploy")
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
         try:
-            try:
-                recorder = EpisodeRecorder(node, namespace, keys,
-                                           recorded_settings(genome).sim.control_hz, markers_hz)
-                summary = _one_episode(node, executor, namespace,
-                                       (timeout_s, start_timeout_s), pair, recorder)
-                return summary, (recorder.write(bag) if bag is not None else {})
-            finally:
-                pair.stop()   # before the logs are copied: they are complete only then
-                executor.shutdown()
-                node.destroy_node()
-                rclpy.shutdown()
+            for attempt in range(1, PAIR_ATTEMPTS + 1):
+                try:
+                    pair = _start_pair(namespace, genome_path, params_file, Path(tmp), mode)
+                    return _episode_on(pair, namespace, timeouts, keys, (control_hz, markers_hz),
+                                       bag)
+                except PairStalled as exc:
+                    if attempt == PAIR_ATTEMPTS:
+                        raise DeployError(f"{exc} ({PAIR_ATTEMPTS} pairs tried)") from None
+                    print(f"[deploy] {exc}: restarting the sim/brain pair (pair {attempt + 1} "
+                          f"of at most {PAIR_ATTEMPTS})", file=sys.stderr)
         except DeployError as exc:
             if keep_logs is None:
                 raise
             raise DeployError(f"{exc}; the nodes' logs: {_copy_logs(Path(tmp), keep_logs)}") \
                 from None
+        finally:
+            if rclpy.ok():
+                rclpy.shutdown()
+
+
+def _episode_on(pair, namespace: str, timeouts: tuple, keys: tuple, rates: tuple,
+                bag: Path | None) -> tuple:
+    """Run the episode on ``pair`` with a node of its own; stop the pair whatever happens."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    node = rclpy.create_node("deploy")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        recorder = EpisodeRecorder(node, namespace, keys, *rates)
+        summary = _one_episode(node, executor, namespace, timeouts, pair, recorder)
+        return summary, (recorder.write(bag) if bag is not None else {})
+    finally:
+        pair.stop()   # before the logs are copied: they are complete only then
+        executor.shutdown()
+        node.destroy_node()
 
 
 def _copy_logs(log_dir: Path, to: Path) -> str:
@@ -168,7 +205,7 @@ def _start_pair(namespace: str, genome_path: Path, params_file: Path, log_dir: P
 
 def _one_episode(node, executor, namespace, timeouts, pair, recorder) -> dict:
     from msg_config import ros as ros_contract
-    timeout_s, start_timeout_s = timeouts
+    timeout_s, start_timeout_s, stall_timeout_s = timeouts
     srv_type, srv_name = ros_contract.service("reset")
     reset = node.create_client(srv_type, f"{namespace}/{srv_name}")
     summaries: dict = {}
@@ -179,6 +216,7 @@ def _one_episode(node, executor, namespace, timeouts, pair, recorder) -> dict:
         summaries.setdefault(str(summary.get("episode_id")), summary)
 
     node.create_subscription(msg_type, f"{namespace}/{topic_name}", keep, qos)
+    progress = SimProgress(node, namespace, pair.pids[0])
     inputs_name = ros_contract.topic("target_angles")[1]
 
     def up() -> bool:
@@ -194,10 +232,13 @@ def _one_episode(node, executor, namespace, timeouts, pair, recorder) -> dict:
         recorder.start()
         future = reset.call_async(srv_type.Request())
         _spin_until(executor, future.done, start_timeout_s, pair,
-                    f"the sim did not answer {namespace}/{srv_name} within {start_timeout_s:g} s")
+                    f"the sim did not answer {namespace}/{srv_name} within {start_timeout_s:g} s",
+                    stalled=PairStalled)
         episode_id = future.result().message
+        progress.follow(episode_id)
         _spin_until(executor, lambda: episode_id in summaries, timeout_s, pair,
-                    f"the episode did not finish within {timeout_s:g} s (--timeout)")
+                    f"the episode did not finish within {timeout_s:g} s (--timeout)",
+                    stall=lambda: progress.stalled(stall_timeout_s))
         summary = summaries[episode_id]
         # Each topic has its own DDS reader: the summary may come before the recorder's
         # copy of it, or before the last answers and markers.  The bag waits for them all,
@@ -218,16 +259,64 @@ def _one_episode(node, executor, namespace, timeouts, pair, recorder) -> dict:
     raise DeployError(f"the recorder missed the start of {EPISODE_ATTEMPTS} episodes")
 
 
-def _spin_until(executor, predicate, timeout_s: float, pair, why: str) -> None:
+def _spin_until(executor, predicate, timeout_s: float, pair, why, stall=None,
+                stalled: type = DeployError) -> None:
+    """Spin until ``predicate()``; DeployError when a node exits or ``timeout_s`` passes.
+
+    Running out of time raises ``stalled`` (PairStalled: the pair is worth replacing);
+    ``stall()``, when given, returns why the pair stalled early, or "" while it moves.
+    """
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if not pair.alive():
             raise DeployError(f"a node of the sim/brain pair exited: {_last_words(pair)}")
+        stuck = stall() if stall is not None else ""
+        if stuck:
+            raise PairStalled(stuck)
         if time.monotonic() > deadline:
             # What each live node said last tells a stalled pair from a slow one.
             why = why() if callable(why) else why
-            raise DeployError(f"{why}; {_last_words(pair, lines=3, exited_only=False)}")
+            raise stalled(f"{why}; {_last_words(pair, lines=3, exited_only=False)}")
         executor.spin_once(timeout_sec=0.1)
+
+
+class SimProgress:
+    """The last step of the current episode that the pair's own sim reported on its status.
+
+    The sim publishes its step on ``biped/status`` about every ``resend_period_s``
+    while the episode advances (the evolution's deadline uses the same signal);
+    statuses of another process (another pid) do not count.
+    """
+
+    def __init__(self, node, namespace: str, sim_pid: int):
+        from msg_config import ros as ros_contract
+        msg_type, name, qos = ros_contract.topic("status")
+        self.sim_pid = sim_pid
+        self.episode_id = ""
+        self.step = -1
+        self.heard_at = time.monotonic()
+        node.create_subscription(msg_type, f"{namespace}/{name}", self._on_status, qos)
+
+    def follow(self, episode_id: str) -> None:
+        """Count progress of ``episode_id`` from now (its reset was just answered)."""
+        self.episode_id, self.step, self.heard_at = episode_id, -1, time.monotonic()
+
+    def _on_status(self, msg) -> None:
+        from msg_config import ros as ros_contract
+        values = ros_contract.parse_worker_status(msg)
+        step = values.get("step")
+        if (values["role"] == "sim" and values.get("pid") == self.sim_pid
+                and str(values.get("episode_id")) == self.episode_id
+                and isinstance(step, int) and step > self.step):
+            self.step, self.heard_at = step, time.monotonic()
+
+    def stalled(self, timeout_s: float) -> str:
+        """Say why the episode has stopped moving; "" while it moved within ``timeout_s``."""
+        if time.monotonic() - self.heard_at <= timeout_s:
+            return ""
+        last = f"last step heard {self.step}" if self.step >= 0 else "no step heard"
+        return (f"episode {self.episode_id} made no progress for {timeout_s:g} s "
+                f"(--stall-timeout; {last})")
 
 
 def _last_words(pair, lines: int = 1, exited_only: bool = True) -> str:
@@ -426,6 +515,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="give up if the sim/brain pair does not answer within S seconds")
     parser.add_argument("--timeout", type=float, default=600.0, metavar="S",
                         help="give up if the episode has not ended within S seconds")
+    parser.add_argument("--stall-timeout", type=float, default=STALL_TIMEOUT_S, metavar="S",
+                        help="restart the sim/brain pair (at most %d pairs) when the episode "
+                             "makes no progress for S seconds (default %%(default)g)"
+                             % PAIR_ATTEMPTS)
     parser.add_argument("--write-params", action="store_true",
                         help="only write <genome>.params.yaml beside the genome (its sim "
                              "settings, for `ros2 run biped_sim sim --ros-args --params-file`)")
@@ -437,8 +530,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not 0.0 <= args.markers_hz <= 1000.0:   # the sim's markers.rate_hz range
         parser.error(f"--markers-hz must be in [0, 1000], got {args.markers_hz:g}")
-    if min(args.start_timeout, args.timeout) <= 0:
-        parser.error("--start-timeout and --timeout must be > 0")
+    if min(args.start_timeout, args.timeout, args.stall_timeout) <= 0:
+        parser.error("--start-timeout, --timeout and --stall-timeout must be > 0")
     if args.realtime and args.bag is not None:
         parser.error("--bag records a lockstep episode (every step's observation and "
                      "answer); leave out --realtime")
@@ -497,7 +590,8 @@ def deploy(args, genome_path: Path, genome) -> None:
         genome_path, max_steps=args.max_steps, bag=args.bag,
         markers_hz=args.markers_hz if args.bag is not None else 0.0,
         timeout_s=args.timeout, start_timeout_s=args.start_timeout,
-        mode="realtime" if args.realtime else "lockstep", keep_logs=args.out / "logs")
+        stall_timeout_s=args.stall_timeout, mode="realtime" if args.realtime else "lockstep",
+        keep_logs=args.out / "logs")
     report(summary, genome, args.max_steps)
     if args.bag is not None:
         print(f"[deploy] wrote {args.bag} (rosbag2, MCAP): "

@@ -105,8 +105,10 @@ TOPICS: dict[str, Endpoint] = {
         "worker status: name = sim or brain, values = instance (random per process), pid, "
         "applied (the last settings counter taken), reject counters and, with a secret, a "
         "MAC; published at start-up (the ready signal), after each authorized settings "
-        "change (the ack) and when reject counters changed (at most once per "
-        "report_period_s)"),
+        "change (the ack), when reject counters changed (at most once per "
+        "report_period_s) and, from the sim while an episode advances, its episode_id "
+        "and step about every resend_period_s (what the progress deadlines of evolve "
+        "and deploy count from)"),
     "clock": Endpoint(
         # Relative like the rest: a sim in the root namespace publishes /clock, each
         # worker pair its own /wK/clock (W sims on one /clock would interleave times).

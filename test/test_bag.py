@@ -205,6 +205,41 @@ def test_a_sim_that_does_not_answer_is_one_line_and_its_logs_are_kept(tmp_path):
     assert "sim ready" in sim.read_text() and "loaded" in brain.read_text(), done.stderr
 
 
+def test_a_pair_that_stalls_is_replaced_and_the_episode_is_the_same(tmp_path):
+    """A live pair whose episode stops moving is stopped, and a fresh pair runs it again.
+
+    Here the first pair's brain is frozen (SIGSTOP) just before the reset: its sim
+    waits at step 0 for good, as a pair does when a sample is lost between them for
+    good (a CI run once waited out its whole --timeout for a summary the sim had
+    sent).  The second pair's episode is the one the first would have run.
+    """
+    from evolution_manager.biped_task import override, recorded_settings, replay_episode
+    from evolution_manager.deploy import deployable
+    python = ("import os, signal, sys\n"
+              "from evolution_manager import deploy as d\n"
+              "pairs, start_pair, start = [], d._start_pair, d.EpisodeRecorder.start\n"
+              "def started(*args, **kwargs):\n"
+              "    pairs.append(start_pair(*args, **kwargs))\n"
+              "    return pairs[-1]\n"
+              "def recording(self):\n"
+              "    if len(pairs) == 1:\n"
+              "        os.kill(pairs[0].pids[1], signal.SIGSTOP)   # the first pair's brain\n"
+              "    start(self)\n"
+              "d._start_pair, d.EpisodeRecorder.start = started, recording\n"
+              "sys.exit(d.main(sys.argv[1:]))")
+    done = deploy("--no-render", "--no-validate", "--max-steps", str(STEPS),
+                  "--stall-timeout", "10", "--out", str(tmp_path), python=python,
+                  domain_offset=74)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "made no progress for 10 s (--stall-timeout" in done.stderr, done.stderr
+    assert "restarting the sim/brain pair (pair 2 of at most 3)" in done.stderr, done.stderr
+    genome = deployable(CHAMPION)
+    expected = replay_episode(genome, override(recorded_settings(genome),
+                                               **{"episode.max_steps": STEPS}))
+    assert (f"distance {expected['fitness']:.4f} m (max(L_x, R_x); centre of mass "
+            f"{expected['distance']:.4f} m) in {STEPS} steps") in done.stdout, done.stdout
+
+
 # ------------------------------------------------------------ the recorder's wait
 
 def test_the_recorder_waits_for_every_message_of_the_episode_not_only_the_summary(monkeypatch):
