@@ -145,16 +145,20 @@ def test_stray_and_malformed_targets_change_nothing(graph, reference):
     thread = threading.Thread(target=spam, daemon=True)
     thread.start()
     evaluator = graph["evaluator"]
-    original = evaluator.config
-    # Slower episodes are not the point here: no deadline may restart a pair meanwhile.
-    evaluator.config = override(CONFIG, **{"graph.episode_timeout_s": HANG_GUARD_S})
+    # The default deadlines stay on: the episode deadline counts from the last step the
+    # sim reported (twice a second, flood or not), and a pair restarted for a message
+    # lost below rclpy scores its genome again with the same result.  A crash is a
+    # node process that exited, which the evaluator says in its restart line.
+    lines, log = [], evaluator.log
+    evaluator.log = lambda text: (lines.append(text), log(text))
     try:
         results = evaluator.evaluate(genomes, timeout_s=HANG_GUARD_S)
     finally:
-        evaluator.config = original
+        evaluator.log = log
         stop.set()
         thread.join()
     assert all(same(a, b) for a, b in zip(results, expected))
+    assert not [line for line in lines if "process exited" in line], lines
     assert all(p.alive() for p in graph["pairs"]), "a node crashed on malformed input"
 
 
