@@ -304,10 +304,8 @@ class SimProgress:
     def _on_status(self, msg) -> None:
         from msg_config import ros as ros_contract
         values = ros_contract.parse_worker_status(msg)
-        step = values.get("step")
-        if (values["role"] == "sim" and values.get("pid") == self.sim_pid
-                and str(values.get("episode_id")) == self.episode_id
-                and isinstance(step, int) and step > self.step):
+        step = ros_contract.progress_step(values, self.episode_id, self.step)
+        if values["role"] == "sim" and values.get("pid") == self.sim_pid and step is not None:
             self.step, self.heard_at = step, time.monotonic()
 
     def stalled(self, timeout_s: float) -> str:

@@ -355,9 +355,8 @@ class GraphEvaluator:
     @staticmethod
     def _progressed(worker: _Worker, values: dict) -> bool:
         """Note a running episode's progress from its sim's status (True: it moved on)."""
-        step = values.get("step")
-        if worker.state != "running" or str(values.get("episode_id")) != worker.episode_id \
-                or not isinstance(step, int) or step <= worker.progress_step:
+        step = ros_contract.progress_step(values, worker.episode_id, worker.progress_step)
+        if worker.state != "running" or step is None:
             return False
         worker.progress_step = step
         return True

@@ -373,6 +373,19 @@ def parse_worker_status(status: DiagnosticStatus) -> dict:
     return {"role": status.name, **parse_episode_status(status)}
 
 
+def progress_step(values: dict, episode_id: str, last_step: int) -> int | None:
+    """Return the step a sim's status reports for ``episode_id`` if past ``last_step``, else None.
+
+    ``values`` is a parsed worker status; the sim reports its episode's step about
+    every ``resend_period_s`` while it advances (the progress deadlines count from it).
+    """
+    step = values.get("step")
+    if str(values.get("episode_id")) != episode_id or not isinstance(step, int) \
+            or step <= last_step:
+        return None
+    return step
+
+
 def _parse_scalar(text: str) -> Any:
     if text.startswith("["):   # a list of numbers (_status_text); anything else stays text
         try:
