@@ -56,6 +56,7 @@ from evolution_manager.biped_task import recorded_settings, render_walk, score_s
 from evolution_manager.validate import format_report, validate_genome
 from evolution_manager.workers import (WorkerPair, genome_sim_parameters, node_command,
                                        write_params_file, write_sim_params)
+from msg_config import interrupts
 from msg_config.interface import QOS_PROFILES, TOPICS
 from neat_brain.controller import OutputMap
 from neat_brain.genome import load_genome
@@ -124,9 +125,6 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
     copied to ``keep_logs`` (when given) and the error says where: the pairs run in
     a temporary folder.
     """
-    import rclpy
-    from msg_config import ros as ros_contract
-
     genome = deployable(genome_path)
     params = sim_settings_parameters(genome)
     if max_steps is not None:
@@ -136,7 +134,10 @@ def run_through_graph(genome_path: Path, namespace: str = "/deploy", timeout_s: 
     keys = () if bag is None else BAG_TOPICS + (("markers",) if markers_hz > 0 else ())
     control_hz = recorded_settings(genome).sim.control_hz
     timeouts = (timeout_s, start_timeout_s, stall_timeout_s)
-    with tempfile.TemporaryDirectory() as tmp:
+    # rclpy calls and forks hold a Ctrl-C until the next poll (msg_config.interrupts).
+    with tempfile.TemporaryDirectory() as tmp, interrupts.deferred():
+        import rclpy
+        from msg_config import ros as ros_contract
         params_file = write_params_file(Path(tmp) / "sim.yaml", params)
         ros_contract.init_for_command()
         try:
@@ -268,6 +269,7 @@ def _spin_until(executor, predicate, timeout_s: float, pair, why, stall=None,
     """
     deadline = time.monotonic() + timeout_s
     while not predicate():
+        interrupts.check()
         if not pair.alive():
             raise DeployError(f"a node of the sim/brain pair exited: {_last_words(pair)}")
         stuck = stall() if stall is not None else ""
@@ -526,6 +528,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    interrupts.install()   # Ctrl-C and SIGTERM: a KeyboardInterrupt, raised where safe
     if not 0.0 <= args.markers_hz <= 1000.0:   # the sim's markers.rate_hz range
         parser.error(f"--markers-hz must be in [0, 1000], got {args.markers_hz:g}")
     if min(args.start_timeout, args.timeout, args.stall_timeout) <= 0:

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import functools
 import os
-import signal
 import sys
 import time
 from pathlib import Path
@@ -33,6 +32,7 @@ from evolution_manager.biped_task import InProcessEvaluator
 from evolution_manager.run_dir import RunDirectory, checkpoint_files
 from evolution_manager.workers import WorkerPair, new_run_id, run_namespaces, stop_all
 from evolution_manager.worlds import evaluate_in_worlds, worlds_generation
+from msg_config import interrupts
 from msg_config.config import ConfigError
 
 
@@ -190,16 +190,28 @@ class GraphBackend:
 
     def __init__(self, config: RunConfig, external: str | None, log_dir: Path, say,
                  composed: bool = True):
-        import rclpy
+        self.config = config
+        self.generation = 0
+        self.pairs: list = []
+        self.rclpy = self.node = self.evaluator = None
+        try:
+            with interrupts.deferred():   # rclpy calls and forks: see msg_config.interrupts
+                self._connect(external, log_dir, say, composed)
+        except BaseException:
+            self.close()
+            raise
+
+    def _connect(self, external: str | None, log_dir: Path, say, composed: bool) -> None:
+        """Start rclpy and the manager node; start the pairs, or find the external ones."""
+        import rclpy   # an interrupted import of its C extension reads as an ImportError
         from evolution_manager.graph_evaluator import GraphEvaluator, discover_worker_namespaces
         from msg_config import ros as ros_contract
         self.rclpy = rclpy
-        self.config = config
+        config = self.config
         ros_contract.init_for_command()
         # The manager node shows the run's effective settings as read-only parameters.
-        self.node = rclpy.create_node("evolution_manager", use_global_arguments=False)
+        self.node = self.rclpy.create_node("evolution_manager", use_global_arguments=False)
         declare_run_parameters(self.node, config)
-        self.pairs: list = []
         if external is not None:
             wanted = [ns if ns.startswith("/") else f"/{ns}" for ns in external.split(",") if ns]
             namespaces = discover_worker_namespaces(self.node, config.graph.startup_timeout_s,
@@ -222,7 +234,6 @@ class GraphBackend:
             say(f"[evolve] run id {run_id}: started {count} worker pair(s) (sim + brain, {how}, "
                 f"authenticated) in {', '.join(namespaces)}")
         self.evaluator = GraphEvaluator(self.node, config, namespaces, self.pairs, log=say)
-        self.generation = 0
 
     def start_generation(self, generation: int) -> None:
         """Score the next genomes in ``generation``'s worlds (evolution_manager.worlds)."""
@@ -232,14 +243,18 @@ class GraphBackend:
         def evaluate_in(world, batch):
             self.evaluator.use_world(world)
             return self.evaluator.evaluate(batch)
-        return evaluate_in_worlds(self.config, genomes, evaluate_in, self.generation)
+        with interrupts.deferred():   # a Ctrl-C is raised at the evaluator's next poll
+            return evaluate_in_worlds(self.config, genomes, evaluate_in, self.generation)
 
     def close(self, abort: bool = False) -> None:
-        stop_all(self.pairs)
-        self.evaluator.close()
-        self.node.destroy_node()
-        if self.rclpy.ok():
-            self.rclpy.shutdown()
+        with interrupts.deferred():   # a second Ctrl-C waits for the pairs to be stopped
+            stop_all(self.pairs)
+            if self.evaluator is not None:
+                self.evaluator.close()
+            if self.node is not None:
+                self.node.destroy_node()
+            if self.rclpy is not None and self.rclpy.ok():
+                self.rclpy.shutdown()
 
 
 def declare_run_parameters(node, config: RunConfig) -> None:
@@ -381,10 +396,6 @@ def run_generations(run: RunDirectory, population, config: RunConfig, args, say)
     backend.close()
 
 
-def _sigterm_as_interrupt(_signum, _frame):
-    raise KeyboardInterrupt
-
-
 # Parameters every rclpy node has; everything else must be a RunConfig key.
 ROS_BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service")
 
@@ -393,24 +404,26 @@ def ros_parameter_values(argv: list[str]) -> dict:
     """Read the RunConfig keys given as ROS parameters (-p / --params-file) of the manager."""
     if "--ros-args" not in argv:
         return {}
-    import rclpy
-    from msg_config import ros as ros_contract
-    ros_contract.init_for_command(argv)
-    node = rclpy.create_node("evolution_manager",
-                             automatically_declare_parameters_from_overrides=True)
-    try:
-        return {name: (list(p.value) if isinstance(p.value, (list, tuple)) else p.value)
-                for name, p in node.get_parameters_by_prefix("").items()
-                if name not in ROS_BUILTIN_PARAMETERS and not name.startswith("qos_overrides.")}
-    finally:
-        node.destroy_node()
+    with interrupts.deferred():   # rclpy calls: see msg_config.interrupts
+        import rclpy
+        from msg_config import ros as ros_contract
+        ros_contract.init_for_command(argv)
+        node = rclpy.create_node("evolution_manager",
+                                 automatically_declare_parameters_from_overrides=True)
+        try:
+            return {name: (list(p.value) if isinstance(p.value, (list, tuple)) else p.value)
+                    for name, p in node.get_parameters_by_prefix("").items()
+                    if name not in ROS_BUILTIN_PARAMETERS
+                    and not name.startswith("qos_overrides.")}
+        finally:
+            node.destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     cli_argv = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
     args = parse_args(cli_argv)
-    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+    interrupts.install()   # Ctrl-C and SIGTERM: a KeyboardInterrupt, raised where safe
     try:
         config = resolve_config(args, ros_parameter_values(["evolve", *argv]))
         evolve(config, args, say=functools.partial(print, flush=True))  # `evolve | tee log`

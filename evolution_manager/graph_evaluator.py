@@ -45,7 +45,7 @@ from rclpy.executors import SingleThreadedExecutor
 from evolution_manager.biped_task import genome_payload, result_from_summary
 from neat_brain.evaluators import EvalResult
 from evolution_manager.workers import WorkerPair
-from msg_config import auth
+from msg_config import auth, interrupts
 from msg_config import ros as ros_contract
 from msg_config.interface import SUMMARY_REJECT_COUNTS
 
@@ -190,6 +190,7 @@ class GraphEvaluator:
         before = Counter(self.counts)
         give_up = None if timeout_s is None else time.monotonic() + timeout_s
         while any(r is None for r in results):
+            interrupts.check()   # a Ctrl-C held while rclpy ran (msg_config.interrupts)
             if self._fatal:
                 raise WorkerFailure(self._fatal)
             if give_up is not None and time.monotonic() > give_up:
@@ -480,6 +481,7 @@ def discover_worker_namespaces(node, timeout_s: float,
     found: list[str] = []
     try:
         while time.monotonic() < deadline:
+            interrupts.check()
             executor.spin_once(timeout_sec=0.1)
             names = node.get_node_names_and_namespaces()
             sims = {ns for name, ns in names if name == "sim"}
