@@ -10,7 +10,11 @@ per run (exit code, seconds from the signal to the exit) and, at the end, how
 many did not exit 130 and what they printed last.  A Ctrl-C that is lost
 shows as exit 0 after the run's last generation (about 45 s later); one that
 lands in rclpy's code used to show as exit 1, "evaluation failed"
-(``msg_config.interrupts`` says what it does about both).  Before it: 3 of 80.
+(``msg_config.interrupts`` says what it does about both).
+
+Measured 2026-12-25 on the 2-core VM beside two evolutions: before
+``msg_config.interrupts``, 3 of 80 and 3 of 100 (the previous commit, from a
+git worktree, side by side with the next line); with it, 0 of 100, twice.
 """
 
 from __future__ import annotations
