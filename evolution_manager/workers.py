@@ -34,11 +34,25 @@ PR_SET_PDEATHSIG = 1
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
-def _die_with_parent() -> None:  # runs in the child between fork and exec
+def _libc_prctl():
+    """Return libc's prctl (None without it), looked up once, in the parent.
+
+    Looked up in the child, between fork and exec, it would be a dlopen in the copy
+    of a process with DDS threads: one of them may have held the loader's lock at
+    the fork, and the child would wait for it forever.
+    """
     try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
     except OSError:
-        pass
+        return None
+
+
+_PRCTL = _libc_prctl()
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec
+    if _PRCTL is not None:
+        _PRCTL(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 def new_run_id() -> str:

@@ -43,6 +43,15 @@ def evolve(tmp_path, *args, domain_offset=10, timeout=240, check=True):
     return done
 
 
+def is_running(pid: int) -> bool:
+    """Whether a process exists and is not a zombie (an orphan waits for init to reap it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def fitness_rows(run_dir: Path) -> list[tuple]:
     rows = [json.loads(line) for line in (run_dir / "stats.jsonl").read_text().splitlines()]
     return [(r["generation"], r["best_fitness"], r["mean_fitness"], r["std_fitness"],
@@ -140,6 +149,29 @@ def test_ctrl_c_stops_children_and_leaves_a_resumable_checkpoint(tmp_path):
            "--workers", "2", "--no-render", "--quiet", domain_offset=12)
     rows = fitness_rows(tmp_path / "stopped")
     assert [r[0] for r in rows] == list(range(last + 1))
+
+
+def test_kill_9_of_evolve_takes_its_pairs_with_it(tmp_path):
+    """Pairs die with their manager (PR_SET_PDEATHSIG, set between fork and exec)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_for(12)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "evolution_manager.evolve", "--output-dir", str(tmp_path),
+           *TINY, "--generations", "200", "--name", "killed"]
+    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    checkpoints = tmp_path / "killed" / "checkpoints"
+    deadline = time.monotonic() + 120
+    while not (checkpoints.exists() and (checkpoints / "gen-0001.json").exists()):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()
+        time.sleep(0.2)
+    pairs = children_of(proc.pid)
+    assert len(pairs) == 2, pairs
+    proc.kill()
+    proc.communicate(timeout=60)
+    deadline = time.monotonic() + 30   # the kernel's signal, then their exit
+    while [pid for pid in pairs if is_running(pid)]:
+        assert time.monotonic() < deadline, "a pair outlived its manager"
+        time.sleep(0.2)
 
 
 def test_ctrl_c_is_the_commands_own_not_rclpys():
