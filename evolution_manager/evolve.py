@@ -210,7 +210,7 @@ class GraphBackend:
         config = self.config
         ros_contract.init_for_command()
         # The manager node shows the run's effective settings as read-only parameters.
-        self.node = self.rclpy.create_node("evolution_manager", use_global_arguments=False)
+        self.node = rclpy.create_node("evolution_manager", use_global_arguments=False)
         declare_run_parameters(self.node, config)
         if external is not None:
             wanted = [ns if ns.startswith("/") else f"/{ns}" for ns in external.split(",") if ns]

@@ -2,15 +2,16 @@
 
 Python raises KeyboardInterrupt at whatever bytecode the main thread runs when
 SIGINT lands.  In a process that spins rclpy and spawns node processes, that
-may be code where an exception cannot travel.  Measured in 80 Ctrl-Cs of a
-small graph evolution (three went wrong):
+may be code where an exception cannot travel.  Measured in 180 Ctrl-Cs of a
+small graph evolution (six went wrong, ``benchmarks/ctrl_c.py``):
 
 - inside rclpy's pybind11 code converting a service response: a SystemError
   ("returned a result with an exception set") or "Unable to convert call
   argument", and Ctrl-C read as a failed evaluation (exit 1);
 - inside an at-fork hook that ``subprocess`` runs while it starts a pair (its
   ``preexec_fn``): Python prints "Exception ignored" and drops the interrupt,
-  and the run went on to its last generation and exited 0.
+  and the run went on to its last generation and exited 0;
+- inside the import of rclpy's C extension: "ImportError: initialization failed".
 
 So a command calls :func:`install` once, in its main thread.  Outside a
 :func:`deferred` region, SIGINT (and SIGTERM) raise KeyboardInterrupt at once,

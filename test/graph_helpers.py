@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import random
+import signal
 from pathlib import Path
 
 from neat_brain.genome import ConnectionGene, Genome, fully_connected
@@ -81,20 +82,41 @@ def node_children_of(pid: int) -> list[int]:
     return [child for child in children_of(pid) if is_node(child)]
 
 
+def _stat_fields(pid) -> list[str] | None:
+    """/proc/<pid>/stat after the command name (state, parent, ...); None if it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
 def children_of(pid: int) -> list[int]:
     """Live descendant processes (for 'no process left behind' checks)."""
     out = []
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
             continue
-        try:
-            with open(f"/proc/{entry}/stat") as handle:
-                fields = handle.read().rsplit(")", 1)[1].split()
-            if int(fields[1]) == pid and fields[0] != "Z":
-                out.append(int(entry))
-        except OSError:
-            continue
+        fields = _stat_fields(entry)
+        if fields is not None and int(fields[1]) == pid and fields[0] != "Z":
+            out.append(int(entry))
     return out
+
+
+def is_running(pid: int) -> bool:
+    """Whether a process exists and is not a zombie (an orphan waits for init to reap it)."""
+    fields = _stat_fields(pid)
+    return fields is not None and fields[0] != "Z"
+
+
+def as_at_a_terminal() -> None:
+    """Give the child the default SIGINT a terminal gives (preexec_fn).
+
+    Run from a background job (``make test &``, ``nohup``), the test inherits
+    SIGINT ignored, and so would the command: Python then keeps it ignored,
+    as it should for a background job, and a Ctrl-C test could not test anything.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def standing_genomes(config, count: int, seed: int = 5, stdev: float = 0.004,

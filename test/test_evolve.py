@@ -17,20 +17,10 @@ from pathlib import Path
 
 import pytest
 
-from graph_helpers import children_of, domain_for
+from graph_helpers import as_at_a_terminal, children_of, domain_for, is_running
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--population", "12", "--max-steps", "240", "--workers", "2", "--no-render", "--quiet"]
-
-
-def as_at_a_terminal() -> None:
-    """Give the child the default SIGINT a terminal gives (preexec_fn).
-
-    Run from a background job (``make test &``, ``nohup``), the test inherits
-    SIGINT ignored, and so would the command: Python then keeps it ignored,
-    as it should for a background job, and a Ctrl-C test could not test anything.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def evolve(tmp_path, *args, domain_offset=10, timeout=240, check=True):
@@ -41,15 +31,6 @@ def evolve(tmp_path, *args, domain_offset=10, timeout=240, check=True):
     if check:
         assert done.returncode == 0, done.stdout + done.stderr
     return done
-
-
-def is_running(pid: int) -> bool:
-    """Whether a process exists and is not a zombie (an orphan waits for init to reap it)."""
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 def fitness_rows(run_dir: Path) -> list[tuple]:

@@ -1,11 +1,12 @@
 """Ctrl-C in the commands that drive rclpy: held in a deferred region, raised at a safe point."""
 
 import os
-import signal
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+
+from graph_helpers import as_at_a_terminal
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,7 +27,7 @@ def run_probe(body: str) -> subprocess.CompletedProcess:
     code = SIGNAL_IN_AN_AT_FORK_HOOK + textwrap.dedent(body)
     return subprocess.run([sys.executable, "-c", code], env=dict(os.environ, PYTHONPATH=str(ROOT)),
                           capture_output=True, text=True, timeout=120,
-                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                          preexec_fn=as_at_a_terminal)
 
 
 def test_without_a_deferred_region_a_ctrl_c_in_an_at_fork_hook_is_lost():
