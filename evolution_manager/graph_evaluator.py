@@ -25,7 +25,10 @@ start-up is refused with the reason.
 
 A pair that dies (its process exits) or hangs (no answer before its deadline)
 is restarted and its genome goes back to the front of the queue; every genome
-ends with a score, or the run stops with an error after ``max_attempts``.  A
+ends with a score, or the run stops with an error after ``max_attempts``.  An
+external worker is not this manager's to restart: its genome goes back the same
+way, and this manager renews its own readers of that worker (a fresh DDS reader
+is matched anew, in case a discovery race left the old one deaf to a writer).  A
 running episode's deadline is ``graph.episode_timeout_s`` (30 s when 0) after the
 last progress its sim reported: the sim's status carries the episode's step about
 every ``resend_period_s`` while it advances, so an episode of any length on a
@@ -89,6 +92,7 @@ class _Worker:
     brain_rejects: dict = field(default_factory=dict)  # brain instance -> its reject totals
     told: set = field(default_factory=set)  # problems already said once
     payload: str = ""                  # loading: the genome JSON being sent
+    subscriptions: dict = field(default_factory=dict)   # topic key -> this manager's reader
 
     @property
     def secret(self) -> bytes | None:
@@ -135,12 +139,24 @@ class GraphEvaluator:
                                                  f"{ns}/sim/set_parameters_atomically")
         srv_type, srv_name = ros_contract.service("reset")
         worker.reset = self.node.create_client(srv_type, f"{ns}/{srv_name}")
+        self._subscribe(worker)
+        return worker
+
+    def _subscribe(self, worker: _Worker) -> None:
+        """(Re)create this manager's readers of the worker's summaries and statuses.
+
+        A fresh reader is matched with the nodes' writers anew, and gets their last
+        (latched) messages: the remedy, for an external worker, of a reader that a
+        DDS discovery race left deaf (a spawned pair gets new writers instead).
+        """
+        for subscription in worker.subscriptions.values():
+            self.node.destroy_subscription(subscription)
+        ns = worker.namespace.rstrip("/")
         for key, callback in (("episode", self._on_episode), ("status", self._on_status)):
             msg_type, topic_name, qos = ros_contract.topic(key)
-            self.node.create_subscription(msg_type, f"{ns}/{topic_name}",
-                                          lambda msg, w=worker, f=callback: f(w, msg),
-                                          ros_contract.keep_all(qos))
-        return worker
+            worker.subscriptions[key] = self.node.create_subscription(
+                msg_type, f"{ns}/{topic_name}", lambda msg, w=worker, f=callback: f(w, msg),
+                ros_contract.keep_all(qos))
 
     def _begin_start(self, worker: _Worker, launch: bool) -> None:
         if launch and worker.pair is not None:
@@ -458,8 +474,12 @@ class GraphEvaluator:
                                 f"{worker.failures_in_a_row} times "
                                 f"in a row, last: {why}{where}")
         if worker.pair is None:
-            self.log(f"[evolve] external worker {worker.namespace} {why}; "
-                     "waiting for it to return")
+            # Its processes are not ours to restart: renew what is ours, the readers
+            # (an episode whose summary never came may be a deaf reader's, not theirs).
+            self._subscribe(worker)
+            self.log(f"[evolve] external worker {worker.namespace} {why}; its genome goes "
+                     "back to the queue, waiting for the worker's ready signal (readers "
+                     "renewed)")
             self._begin_start(worker, launch=False)
             return
         self.restarts += 1

@@ -586,8 +586,44 @@ def test_external_workers_share_a_secret_file_and_refuse_an_open_one(monkeypatch
             results = manager.evaluator.evaluate(genomes, timeout_s=HANG_GUARD_S)
         except WorkerFailure as exc:   # say where each node was, not only the manager
             logs = {p.name: p.read_text()[-1500:] for p in tmp_path.glob("*.log")}
-            raise AssertionError(f"{exc}\n{logs}") from None
+            raise AssertionError(f"{exc}\nmanager said: {manager.said}\n"
+                                 f"counts: {dict(manager.evaluator.counts)}\n"
+                                 f"{logs}") from None
         assert all(same(a, b) for a, b in zip(results, expected))
+    finally:
+        pair.stop()
+        if manager is not None:
+            manager.close()
+
+
+def test_an_external_worker_whose_summary_a_deaf_reader_missed_is_heard_by_a_new_one(
+        monkeypatch, tmp_path, reference):
+    """A reader that never hears the sim's summaries (a DDS discovery race) is renewed.
+
+    The manager cannot restart an external worker; what it can renew is its own
+    reader.  Here the reader is made deaf on purpose (subscribed to a topic no node
+    writes): the episode runs, its summary is not heard, the episode's progress
+    deadline ends the wait, and the renewed reader hears the episode run again.
+    """
+    genomes, expected = reference
+    domain = isolate(monkeypatch, 73)
+    secret_file = auth.write_secret_file(tmp_path / "pair.secret")
+    pair = _external_pair("/h2", tmp_path, secret_file)
+    manager = None
+    try:
+        config = override(CONFIG, **{"graph.episode_timeout_s": 10.0})
+        manager = Manager(domain, ["/h2"], config=config, pairs=[],
+                          secret_file=str(secret_file))
+        worker = manager.evaluator.workers[0]
+        deaf = worker.subscriptions["episode"]
+        manager.node.destroy_subscription(deaf)
+        msg_type, topic_name, qos = ros_contract.topic("episode")
+        worker.subscriptions["episode"] = manager.node.create_subscription(
+            msg_type, f"/nowhere/{topic_name}", lambda msg: None, qos)
+        results = manager.evaluator.evaluate(genomes[:1], timeout_s=HANG_GUARD_S)
+        assert same(results[0], expected[0])
+        assert any("readers renewed" in line for line in manager.said), manager.said
+        assert worker.subscriptions["episode"].topic_name == f"/h2/{topic_name}"
     finally:
         pair.stop()
         if manager is not None:
