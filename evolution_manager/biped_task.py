@@ -77,8 +77,9 @@ def gait_fitness(summary: dict, config) -> float:
     beyond speed_cap * time survived is not counted.  With an energy weight w,
     w * positive_work / (m g) is taken off (a gait of cost of transport c over
     distance d loses w c d).  With a flight weight v the score is multiplied by
-    max(0, 1 - v * flight share) (:func:`flight_share`): a walk keeps it all, a gait
-    with flight phases loses in proportion to them.  With a penetration weight u it is also
+    max(0, 1 - v * flight share) (:func:`flight_share`; less ``flight_allowance``, the
+    share let pass): a walk keeps it all, a gait with flight phases loses in
+    proportion to them.  With a penetration weight u it is also
     multiplied by max(0, 1 - u * deep_contact_substeps / touching_substeps): the
     share of the substeps on the ground that sank deeper than the validity report's
     limit (hard landings the report fails at 1 %).  With a chatter weight c it is
@@ -98,7 +99,8 @@ def gait_fitness(summary: dict, config) -> float:
     if fit.energy_weight > 0.0:
         score -= fit.energy_weight * energy_height(summary)
     if fit.flight_weight > 0.0:
-        score *= max(0.0, 1.0 - fit.flight_weight * flight_share(summary, fit.flight_measure))
+        share = flight_share(summary, fit.flight_measure) - fit.flight_allowance
+        score *= max(0.0, 1.0 - fit.flight_weight * max(share, 0.0))
     if fit.penetration_weight > 0.0:
         share = int(summary["deep_contact_substeps"]) / max(int(summary["touching_substeps"]), 1)
         score *= max(0.0, 1.0 - fit.penetration_weight * share)

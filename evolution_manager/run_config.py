@@ -68,7 +68,7 @@ LATER_SETTINGS = {"sim.action_delay_steps": 0, "sim.late_target_share": 0.0,
                   "fitness.chatter_weight": 0.0, "neat.restart_generations": None,
                   "neat.restart_stall_generations": None,
                   "neat.initial_output_self_loops": False, "brain.phase_steps": 0,
-                  "fitness.flight_measure": "flags"}
+                  "fitness.flight_measure": "flags", "fitness.flight_allowance": 0.0}
 # A ROS name token (rmw's namespace rules): the worker namespace /<prefix>K is tokens
 # joined by single slashes.
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -214,6 +214,12 @@ class FitnessConfig:
             "the flight share being what flight_measure counts (walking has none; a jog, "
             "a hop or a bounce after each impact has some); "
             "0 = no flight term")
+    flight_allowance: float = setting(
+        0.0, minimum=0.0, maximum=1.0,
+        doc="gait mode: the flight share the flight term lets pass: the score is multiplied "
+            "by max(0, 1 - flight_weight * max(0, flight share - flight_allowance)), so "
+            "gaits under the allowance compete on distance and steps alone (a goal of "
+            "'under 2 %' rather than 'as little as possible'); 0 = every bit of flight counts")
     flight_measure: str = setting(
         "flags", choices=FLIGHT_MEASURES,
         doc="gait mode: what flight_weight's flight share is: flags, the share of control "

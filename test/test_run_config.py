@@ -106,6 +106,8 @@ def test_a_parents_bad_key_is_reported_against_the_child(tmp_path):
     ("walker_frame_phase_walk", "walker_frame_phase_gait", {"fitness.flight_weight",
                                                             "fitness.flight_measure"}),
     ("walker_frame_phase_walk_latency", "walker_frame_phase_walk", {"worlds.names"}),
+    ("walker_frame_phase_speed", "walker_frame_phase_walk", {"fitness.flight_weight",
+                                                             "fitness.flight_allowance"}),
 ])
 def test_presets_differ_from_their_parents_only_where_documented(preset, parent, keys):
     assert differing_keys(load_run_config(preset), load_run_config(parent)) == keys

@@ -317,6 +317,20 @@ def test_the_flight_measure_picks_the_count_the_flight_term_scores():
     assert score_summary({**summary, "flight_steps": 60}, load) == score_summary(summary, load)
 
 
+def test_the_flight_allowance_lets_its_share_pass_and_charges_only_what_is_above_it():
+    summary = {"left_x": 3.0, "right_x": 3.2, "distance": 3.0, "steps": 600, "gait_steps": 6,
+               "flight_steps": 0, "substeps": 10000, "unloaded_substeps": 150}   # 1.5 %
+    gait = override(RunConfig(), **{"fitness.mode": "gait"})
+    charged = override(gait, **{"fitness.flight_weight": 30.0, "fitness.flight_measure": "load"})
+    allowed = override(charged, **{"fitness.flight_allowance": 0.015})
+    free = score_summary(summary, gait)
+    assert score_summary(summary, charged) == pytest.approx(0.55 * free)
+    assert score_summary(summary, allowed) == free   # at the allowance: nothing charged
+    assert score_summary({**summary, "unloaded_substeps": 10}, allowed) == free
+    above = {**summary, "unloaded_substeps": 200}   # 2 %: 0.5 % above the allowance
+    assert score_summary(above, allowed) == pytest.approx(0.85 * score_summary(above, gait))
+
+
 # ------------------------------------------------------- penetration term
 
 SEED1_WALK = ROOT / "results" / "probes" / "walker_frame_long_seed1" / "champions" / \
